@@ -1,0 +1,27 @@
+# Two commands are the contract: `make run` and `make test` (see README.md).
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install -e '.[test,plots]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/esail transfer earth mars --depart 2029-02-01 --ac 1 --out results/earth-mars
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/python bench/transfers.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache .hypothesis

@@ -1,0 +1,21 @@
+"""esail: minimum-time interplanetary trajectories for Electric Solar Wind Sails.
+
+Units and frames, stated once for the whole package:
+
+* Inside (dynamics, sail models, solvers): canonical heliocentric units, AU, TU and
+  mu_sun = 1 (see :mod:`esail.units`). 1 TU = 58.13244 days, 1 AU/TU = 29.78469 km/s,
+  1 AU/TU^2 = 5.930084 mm/s^2.
+* At the boundary (API arguments named ``*_days``, ``*_km``, ``*_mm_s2``, ``*_deg``; the CLI):
+  days, calendar dates, km, km/s, mm/s^2, degrees.
+* Epochs: TDB seconds past J2000 inside (SPICE's "ET"); ISO dates at the boundary are TDB
+  unless suffixed ``UTC`` (see :mod:`esail.epochs`).
+* Frame of every state: heliocentric ecliptic J2000, SPICE's ``ECLIPJ2000`` (the ICRF/J2000
+  equator rotated about x by the IAU 1976 obliquity, 84381.448 arcsec), the frame of JPL's
+  small-body elements.
+"""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+__all__ = ["__version__"]

@@ -1,0 +1,57 @@
+"""Exceptions. Each carries the data needed to act on it, not just a message."""
+
+from __future__ import annotations
+
+
+class EsailError(Exception):
+    """Base class of every error esail raises on purpose."""
+
+
+class InputError(EsailError, ValueError):
+    """A user input is invalid. The message names the parameter, the value and the fix."""
+
+
+class UnknownBodyError(InputError, KeyError):
+    """A body name that no ephemeris source knows.
+
+    Attributes: ``name`` (what was asked), ``suggestions`` (the nearest known names).
+    """
+
+    def __init__(self, name: str, suggestions: list[str]):
+        self.name = name
+        self.suggestions = list(suggestions)
+        hint = f" Did you mean: {', '.join(self.suggestions)}?" if self.suggestions else ""
+        super().__init__(f"unknown body {name!r}.{hint} Run 'esail bodies' for the list.")
+
+    def __str__(self) -> str:  # KeyError would otherwise quote the message
+        return self.args[0]
+
+
+class EphemerisRangeError(InputError):
+    """An epoch outside the span an ephemeris covers.
+
+    Attributes: ``body``, ``epoch`` (TDB s past J2000), ``start`` and ``end`` of the span.
+    """
+
+    def __init__(self, body: str, epoch: float, start: float, end: float, source: str = ""):
+        from .epochs import et_to_iso
+
+        self.body, self.epoch, self.start, self.end, self.source = body, epoch, start, end, source
+        where = f" ({source})" if source else ""
+        super().__init__(
+            f"epoch {et_to_iso(epoch)} TDB is outside the ephemeris of {body}{where}, which covers "
+            f"{et_to_iso(start)} to {et_to_iso(end)} TDB; choose an epoch inside that span."
+        )
+
+
+class ConvergenceError(EsailError):
+    """An optimiser did not converge. Keeps the solver status and the last iterate.
+
+    Attributes: ``status`` (solver's return status text), ``solution`` (the last iterate as a
+    ``Solution``, or None).
+    """
+
+    def __init__(self, message: str, status: str = "", solution=None):
+        self.status = status
+        self.solution = solution
+        super().__init__(message)
