@@ -12,10 +12,31 @@ Units and frames, stated once for the whole package:
 * Frame of every state: heliocentric ecliptic J2000, SPICE's ``ECLIPJ2000`` (the ICRF/J2000
   equator rotated about x by the IAU 1976 obliquity, 84381.448 arcsec), the frame of JPL's
   small-body elements.
+
+The public API lives in :mod:`esail.api` and is re-exported here lazily, so that importing
+esail (and ``esail --help``) stays instant.
 """
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+
+_API = frozenset({
+    "ConvergenceError", "Direct", "ESail", "EphemerisRangeError", "EsailError", "InputError",
+    "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "et_to_iso",
+    "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
+})
+
+
+def __getattr__(name):
+    # Only the public names are resolved lazily; submodules import normally.
+    if name in _API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'esail' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | _API)

@@ -1,0 +1,257 @@
+"""``esail``: minimum-time E-sail trajectories from the command line.
+
+Units at this boundary: dates (TDB unless suffixed UTC), days, km, km/s, mm/s^2, degrees.
+States are heliocentric ecliptic J2000 (SPICE ECLIPJ2000).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+
+from .. import __version__
+from .common import FRAME_NOTE, console, handle_errors, print_json
+
+app = typer.Typer(
+    name="esail",
+    help="Minimum-time interplanetary trajectories for Electric Solar Wind Sails. "
+    f"States are {FRAME_NOTE}; units are days, km, km/s, mm/s^2 and degrees.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"esail {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Optional[bool] = typer.Option(
+        None, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+):
+    """esail: E-sail mission design."""
+
+
+@app.command()
+@handle_errors
+def bodies(json_out: bool = typer.Option(False, "--json", help="Machine-readable output.")):
+    """List the bodies esail knows: planets from JPL DE421 and the bundled asteroid catalog."""
+    from ..ephemeris import list_bodies
+
+    rows = list_bodies()
+    if json_out:
+        print_json(rows)
+        return
+    from rich.table import Table
+
+    table = Table(title="Known bodies", caption=f"States: {FRAME_NOTE}")
+    for col in ("name", "number", "kind", "source", "epoch"):
+        table.add_column(col)
+    for row in rows:
+        table.add_row(*(str(row.get(c) if row.get(c) is not None else "") for c in
+                        ("name", "number", "kind", "source", "epoch")))
+    console().print(table)
+
+
+@app.command()
+@handle_errors
+def state(
+    body: str = typer.Argument(..., help="Body name or number, e.g. mars, didymos, 65803."),
+    date: str = typer.Argument(..., help="Epoch: YYYY-MM-DD[THH:MM:SS] (TDB; append ' UTC' for UTC) or JD2461802.5."),
+    kernel: Optional[str] = typer.Option(None, "--kernel", help="A SPICE SPK kernel (.bsp) holding BODY."),
+    json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
+):
+    """Heliocentric position (km) and velocity (km/s) of BODY at DATE, ecliptic J2000."""
+    import numpy as np
+
+    from ..ephemeris import get_body
+    from ..epochs import et_to_iso, et_to_jd, parse_epoch
+    from ..units import AU_KM, VU_KM_S
+
+    et = parse_epoch(date, name="DATE")
+    eph = get_body(body, kernel=kernel)
+    r, v = eph.state(et)
+    r_km, v_km_s = np.asarray(r) * AU_KM, np.asarray(v) * VU_KM_S
+    out = {
+        "body": eph.name,
+        "source": eph.source,
+        "epoch_tdb": et_to_iso(et),
+        "jd_tdb": et_to_jd(et),
+        "frame": "ECLIPJ2000",
+        "center": "Sun",
+        "position_km": r_km,
+        "velocity_km_s": v_km_s,
+        "distance_au": float(np.linalg.norm(r)),
+        "speed_km_s": float(np.linalg.norm(v_km_s)),
+    }
+    if json_out:
+        print_json(out)
+        return
+    c = console()
+    c.print(f"[bold]{eph.name}[/] at {out['epoch_tdb']} TDB  ({eph.source})")
+    c.print(f"  frame     ECLIPJ2000, Sun-centred")
+    c.print("  position  " + "  ".join(f"{x:>17,.3f}" for x in r_km) + "  km")
+    c.print("  velocity  " + "  ".join(f"{x:>17.6f}" for x in v_km_s) + "  km/s")
+    c.print(f"  distance  {out['distance_au']:.6f} AU, speed {out['speed_km_s']:.4f} km/s")
+
+
+@app.command()
+@handle_errors
+def sail(
+    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    r: float = typer.Option(1.0, "--r", help="Distance from the Sun, AU."),
+    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
+    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
+    kind: str = typer.Option("esail", "--sail", help="esail or photon."),
+    json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
+):
+    """The force bubble in numbers: the attainable thrust at distance R from the Sun."""
+    from ..errors import InputError
+    from ..sail import make_sail
+    from ..units import acc_to_mm_s2
+
+    if not (r > 0):
+        raise InputError(f"--r={r!r}: the distance from the Sun must be a positive number of AU.")
+    model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
+    b = model.bubble(r)
+    out = {
+        "sail": model.to_dict(),
+        "r_au": r,
+        "scale_mm_s2": acc_to_mm_s2(b["scale"]),
+        "max_radial_mm_s2": acc_to_mm_s2(b["max_radial"]),
+        "max_transverse_mm_s2": acc_to_mm_s2(b["max_transverse"]),
+        "pitch_of_max_transverse_deg": b["pitch_of_max_transverse_deg"],
+        "cone_half_angle_deg": b["cone_half_angle_deg"],
+        "pitch_at_cone_edge_deg": b["pitch_at_cone_edge_deg"],
+    }
+    if json_out:
+        print_json(out)
+        return
+    c = console()
+    c.print(f"[bold]{model.describe()}[/] at r = {r:g} AU")
+    c.print(f"  scale a_c r_E/r{'^2' if model.kind == 'photon' else ''}   {out['scale_mm_s2']:.6f} mm/s^2")
+    c.print(f"  max radial          {out['max_radial_mm_s2']:.6f} mm/s^2 (pitch 0)")
+    c.print(f"  max transverse      {out['max_transverse_mm_s2']:.6f} mm/s^2 "
+            f"(pitch {out['pitch_of_max_transverse_deg']:.2f} deg)")
+    c.print(f"  cone half-angle     {out['cone_half_angle_deg']:.2f} deg "
+            f"(reached at pitch {out['pitch_at_cone_edge_deg']:.2f} deg)")
+
+
+EXIT_NOT_CONVERGED = 1
+EXIT_BAD_INPUT = 2
+EXIT_NOT_VERIFIED = 3
+
+
+@app.command()
+@handle_errors
+def transfer(
+    departure: Optional[str] = typer.Argument(None, help="Departure body (e.g. earth)."),
+    target: Optional[str] = typer.Argument(None, help="Target body (e.g. mars, jupiter, didymos)."),
+    depart: Optional[str] = typer.Option(None, "--depart", help="Departure epoch, YYYY-MM-DD (TDB; append ' UTC' for UTC) or JD."),
+    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1], coasting allowed) or on (kappa = 1)."),
+    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
+    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
+    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized from the expected revolutions)."),
+    revs: Optional[int] = typer.Option(None, "--revs", help="Force the number of whole revolutions (default: search)."),
+    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days (default 7300, clipped to the ephemeris)."),
+    kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
+    problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON point-to-point problem file (canonical states)."),
+    out: Optional[str] = typer.Option(None, "--out", help="Directory for solution.json and trajectory.csv."),
+    json_out: bool = typer.Option(False, "--json", help="Print the solution summary as JSON."),
+    verbose: bool = typer.Option(False, "--verbose", help="Show IPOPT's iterations."),
+):
+    """Minimum-time rendezvous from DEPARTURE to TARGET, verified by independent integration.
+
+    Exit codes: 0 verified, 1 solver did not converge, 2 bad input, 3 converged but failed
+    verification.
+    """
+    from ..errors import InputError
+    from ..methods import Direct
+    from ..problem import PointToPoint, Rendezvous
+    from ..sail import make_sail
+
+    if method != "direct":
+        raise InputError(f"--method {method!r}: available methods: direct.")
+    if problem_file is not None:
+        if departure or target or depart:
+            raise InputError("--problem FILE replaces DEPARTURE TARGET --depart: give one or the other.")
+        problem = PointToPoint.from_file(problem_file)
+    else:
+        if not (departure and target):
+            raise InputError("give DEPARTURE and TARGET (e.g. 'esail transfer earth mars --depart 2029-02-01'), or --problem FILE.")
+        if depart is None:
+            raise InputError("--depart DATE is required for a rendezvous (e.g. --depart 2029-02-01).")
+        sail_model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
+        problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
+                             max_days=max_days, kernel=kernel)
+    solver = Direct(segments=segments, revs=revs, verbose=verbose)
+    if out is not None:
+        from pathlib import Path
+
+        parent = Path(out).resolve().parent
+        if not parent.exists():
+            raise InputError(f"--out {out}: the parent directory {parent} does not exist.")
+    sol = solver.solve(problem)
+    paths = sol.write(out) if out is not None else {}
+    summary = _summary(sol)
+    summary["files"] = paths
+    if json_out:
+        print_json(summary)
+    else:
+        _print_summary(sol, paths)
+    if not sol.converged:
+        import sys
+
+        sys.stderr.write(f"error: the solver did not converge: {sol.solver_status}\n")
+        raise typer.Exit(EXIT_NOT_CONVERGED)
+    if not sol.verified:
+        raise typer.Exit(EXIT_NOT_VERIFIED)
+
+
+def _summary(sol) -> dict:
+    d = sol.to_dict()
+    return {k: d[k] for k in ("problem", "method", "converged", "solver_status", "iterations",
+                              "build_time_s", "solve_time_s", "tf_days", "tf_years",
+                              "departure_tdb", "arrival_tdb", "verification", "info")} | {
+        "verdict": sol.verdict()}
+
+
+def _print_summary(sol, paths) -> None:
+    from rich.table import Table
+
+    c = console()
+    v = sol.verification or {}
+    table = Table(title=f"{sol.problem.label()}  ({sol.problem.sail.describe()})", show_header=False)
+    table.add_column("quantity", style="bold")
+    table.add_column("value")
+    table.add_row("flight time", f"{sol.tf_days:.2f} days ({sol.tf_days / 365.25:.3f} years)")
+    table.add_row("departure / arrival", f"{sol.to_dict()['departure_tdb']} / {sol.to_dict()['arrival_tdb']} TDB")
+    table.add_row("method", f"{sol.method['name']}, {sol.info.get('segments')} segments, revs {sol.info.get('revs')}")
+    table.add_row("solver", f"{sol.solver_status}, {sol.iterations} iterations")
+    table.add_row("time", f"build {sol.build_time_s:.2f} s, solve {sol.solve_time_s:.2f} s")
+    if v:
+        table.add_row("position miss", f"{v['position_miss_km']:.3f} km (tolerance {v['tolerances']['position_km']:g})")
+        table.add_row("velocity miss", f"{v['velocity_miss_m_s']:.5f} m/s (tolerance {v['tolerances']['velocity_m_s']:g})")
+        table.add_row("max segment defect", f"{v['max_segment_defect_km']:.3f} km")
+        table.add_row("max control violation", f"{v['max_control_violation']:.2e} of a_c r_E/r")
+    c.print(table)
+    style = "green" if sol.verified else "red"
+    c.print(f"[{style}]{sol.verdict()}[/]")
+    for name, path in paths.items():
+        c.print(f"  wrote {name}: {path}")
+
+
+def main():  # console-script entry point
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,176 @@
+"""Smooth CasADi fits of tabulated ephemerides (DE421, SPICE kernels) over a time window.
+
+Why a quintic B-spline of position, with velocity as its exact derivative:
+
+* CasADi's ``bspline`` interpolant is a native node: it evaluates on SX and MX, finds the
+  knot interval by lookup (cost independent of the window length) and has exact derivatives
+  of every order. IPOPT's exact Hessian of a rendezvous constraint needs d^2/dt^2 of [r; v],
+  i.e. d^3 r / dt^3; a quintic spline is C^4, so those are continuous, where a piecewise
+  Chebyshev fit (the form of the DE files themselves) jumps at every segment boundary.
+* Velocity is the time derivative of the position spline, not a second independent fit, so
+  the NLP sees a self-consistent state (dr/dt = v exactly). Its error against the source is
+  measured and reported next to the position error.
+* The spline interpolates the source at uniform nodes; the knot spacing comes from the
+  body's orbital period through the interpolation-error model ``spacing_days`` below, and
+  the error is then *measured* at every midpoint between nodes (where it peaks) and the
+  spacing halved until it meets the tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable
+
+import numpy as np
+
+from ..errors import ConvergenceError
+from ..units import AU_KM, DAY_S, TU_S, VU_KM_S
+from .base import check_window, function_name
+
+if TYPE_CHECKING:
+    import casadi
+
+TWO_PI = 2.0 * math.pi
+DEGREE = 5
+PAD_NODES = 8
+"""Nodes added beyond each end of the window: the not-a-knot end conditions of the spline are
+its least accurate part, so they are pushed outside the window (where the span allows)."""
+
+TOL_KM = 1.0
+"""Default bound on the fit's position error, km, at the check points."""
+
+TARGET_KM = 0.01
+"""Position error the initial knot spacing aims at (the tolerance is then met with margin)."""
+
+_ERROR_CONSTANT = 1e-3
+"""C in the error model err = C A (2 pi f h / P)^6, calibrated on DE421 (Mercury, Earth, Moon,
+Mars, Jupiter over 2028-2043 gave C between 1e-4 and 1.7e-3)."""
+
+_MAX_REFINEMENTS = 8
+
+
+def rate_factor(e: float) -> float:
+    """Peak angular rate over mean motion for eccentricity e (at periapsis)."""
+    return (1.0 + e) ** 2 / (1.0 - e * e) ** 1.5
+
+
+def spacing_days(terms, target_km: float = TARGET_KM) -> float:
+    """Knot spacing (days) for a quintic spline interpolant to reach about ``target_km``.
+
+    ``terms`` lists the periodic motions in the body's heliocentric path as
+    ``(period_days, amplitude_km, eccentricity)``: its own orbit, and for planets the lunar
+    month (Earth about the Earth-Moon barycentre) or the Sun's reflex about the barycentre.
+    A quintic interpolant of a motion of amplitude A and peak angular rate w errs by about
+    C A (w h)^6, so each term allows h = (P / (2 pi f)) (target / (C A))^(1/6).
+    """
+    spacings = [
+        period / (TWO_PI * rate_factor(e)) * (target_km / (_ERROR_CONSTANT * amp)) ** (1.0 / 6.0)
+        for period, amp, e in terms
+    ]
+    return min(spacings)
+
+
+
+@dataclass(frozen=True, eq=False)
+class EphemerisFit:
+    """A fitted CasADi state function and its measured accuracy.
+
+    ``function``: ``et -> [r (AU); v (AU/TU)]``, heliocentric ECLIPJ2000, valid on
+    ``[et_start, et_end]`` (TDB s past J2000). ``max_error_km`` and ``max_error_m_s`` are the
+    largest position and velocity deviations from the source at the ``n_check`` midpoints
+    between nodes inside the window. ``spacing_days`` is the final node spacing.
+    """
+
+    body: str
+    source: str
+    et_start: float
+    et_end: float
+    function: "casadi.Function"
+    spacing_days: float
+    n_nodes: int
+    degree: int
+    max_error_km: float
+    max_error_m_s: float
+    n_check: int
+    build_time_s: float
+    refinements: int
+
+
+def fit_state(
+    body: str,
+    source: str,
+    state: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    span: tuple[float, float],
+    et_start: float,
+    et_end: float,
+    initial_spacing_days: float,
+    *,
+    tol_km: float = TOL_KM,
+) -> EphemerisFit:
+    """Fit ``state`` (et array -> (r AU, v AU/TU), ECLIPJ2000) on ``[et_start, et_end]``.
+
+    Halves the spacing until the measured position error is at most ``tol_km``; raises
+    ``EphemerisRangeError`` if the window leaves ``span`` and ``ConvergenceError`` if the
+    tolerance cannot be met.
+    """
+    import casadi as ca
+
+    started = time.perf_counter()
+    a, b = check_window(et_start, et_end, span, body, source)
+    spacing_s = float(initial_spacing_days) * DAY_S
+    for refinement in range(_MAX_REFINEMENTS + 1):
+        n = max(int(math.ceil((b - a) / spacing_s)), 2 * DEGREE)
+        h = (b - a) / n
+        below = min(PAD_NODES, int(math.floor((a - span[0]) / h)))
+        above = min(PAD_NODES, int(math.floor((span[1] - b) / h)))
+        nodes = np.arange(-below, n + above + 1, dtype=float)  # node k sits at et = a + k h
+        r_nodes, _ = state(a + h * nodes)
+        spline = ca.interpolant(
+            f"{function_name(body)}_r",
+            "bspline",
+            [nodes],
+            r_nodes.ravel(),
+            # csparse solves the banded collocation system about 4x faster than the default
+            {"degree": [DEGREE], "linear_solver": "csparse"},
+        )
+        et = ca.SX.sym("et")
+        r = spline((et - a) / h)
+        v = ca.jacobian(r, et) * TU_S  # AU/s -> AU/TU
+        function = ca.Function(function_name(body), [et], [ca.vertcat(r, v)], ["et"], ["state"])
+
+        check = a + h * (np.arange(n) + 0.5)
+        fitted = np.asarray(function.map(n)(check.reshape(1, -1))).T
+        r_ref, v_ref = state(check)
+        err_km = float(np.max(np.linalg.norm(fitted[:, :3] - r_ref, axis=1))) * AU_KM
+        err_m_s = float(np.max(np.linalg.norm(fitted[:, 3:] - v_ref, axis=1))) * VU_KM_S * 1e3
+        if err_km <= tol_km:
+            break
+        spacing_s = h / 2.0
+    else:
+        raise ConvergenceError(
+            f"could not fit the ephemeris of {body} ({source}) to {tol_km} km: the error is "
+            f"still {err_km:.3g} km at a node spacing of {h / DAY_S:.3g} days; the source may be "
+            "discontinuous inside the window."
+        )
+    fit = EphemerisFit(
+        body=body,
+        source=source,
+        et_start=a,
+        et_end=b,
+        function=function,
+        spacing_days=h / DAY_S,
+        n_nodes=len(nodes),
+        degree=DEGREE,
+        max_error_km=err_km,
+        max_error_m_s=err_m_s,
+        n_check=n,
+        build_time_s=time.perf_counter() - started,
+        refinements=refinement,
+    )
+    # casadi.Function accepts attributes: expose the accuracy where the solver code holds it
+    function.max_error_km = err_km
+    function.max_error_m_s = err_m_s
+    function.fit = fit
+    return fit

@@ -1,0 +1,308 @@
+"""Direct transcription: multiple shooting on a Sundman-regularised mesh, CasADi + IPOPT.
+
+Why this transcription (see docs/direct.md for the measurements):
+
+* The independent variable is s in [0, 1] with dt/ds = c r^1.5 (c a decision variable), so
+  nodes are spread by orbital angle rather than by time: a time-uniform mesh starves the fast
+  inner arcs of multi-revolution spirals.
+* Each of N segments is integrated by ``substeps`` RK4 steps; states at the nodes [r, v, t]
+  and the defects are NLP constraints (multiple shooting keeps the problem well-conditioned).
+* Controls are constant per segment in the RTN frame, in the singularity-free form
+  a = kappa A (3/4 r_hat + 1/4 d), |d| <= 1 (MODEL.md section 3): no trigonometry, no
+  singularity at zero pitch or zero thrust.
+* The target's ephemeris is evaluated at the arrival epoch t0 + t(1) inside the NLP: a full
+  6-state rendezvous.
+* IPOPT gets exact first and second derivatives from CasADi.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConvergenceError, InputError
+from ..solution import Solution
+from ..units import TU_DAYS
+from . import guess as guesses
+
+NX = 7  # r (3), v (3), t
+
+
+@dataclass
+class Direct:
+    """Direct transcription settings.
+
+    ``segments``: number of control segments N (None: sized from the expected number of
+    revolutions, ``segments_per_rev`` per revolution). ``degree``: Legendre-Gauss
+    collocation points per segment (order 2 * degree).
+    ``revs``: force a revolution count (None: try ``candidates`` guesses and keep the best).
+    ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
+    1e-10 AU = 15 m).
+    """
+
+    segments: int | None = None
+    segments_per_rev: int = 25
+    min_segments: int = 30
+    degree: int = 3
+    revs: int | None = None
+    candidates: int = 3
+    max_iter: int = 2000
+    tol: float = 1e-9
+    constr_tol: float = 1e-10
+    verbose: bool = False
+    ipopt_options: dict = field(default_factory=dict)
+
+    name = "direct"
+
+    def __post_init__(self):
+        if self.segments is not None and not (isinstance(self.segments, int) and 4 <= self.segments <= 5000):
+            raise InputError(f"segments (--segments) = {self.segments!r}: use a whole number from 4 to 5000.")
+        if not (isinstance(self.degree, int) and 1 <= self.degree <= 9):
+            raise InputError(f"degree={self.degree!r}: use 1 to 9 collocation points per segment.")
+        if self.revs is not None and not (isinstance(self.revs, int) and 0 <= self.revs <= 50):
+            raise InputError(f"revs (--revs) = {self.revs!r}: use a whole number from 0 to 50.")
+        if not (isinstance(self.candidates, int) and self.candidates >= 1):
+            raise InputError(f"candidates={self.candidates!r}: try at least one initial guess.")
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "segments": self.segments, "degree": self.degree, "transcription": "legendre-gauss collocation, sundman s",
+                "revs": self.revs, "tol": self.tol, "constr_tol": self.constr_tol}
+
+    # ------------------------------------------------------------------ public
+    def solve(self, problem) -> Solution:
+        """Solve the problem from automatic guesses; return the best verified solution."""
+        sail = problem.sail
+        cands = guesses.candidates(problem, sail.ac, count=self.candidates)
+        if self.revs is not None:
+            cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]
+        best = None
+        tried = []
+        budget = self.max_iter
+        for i, cand in enumerate(cands):
+            sol = self.solve_from_shape(problem, cand, max_iter=budget)
+            if i == 0 and sol.converged:
+                # Neighbouring revolution counts are checked, not chased: a wrong count that
+                # needs many times the iterations of the natural one is a far worse optimum.
+                budget = min(self.max_iter, max(150, 4 * sol.iterations))
+            tried.append({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS,
+                          "converged": sol.converged, "tf_days": sol.tf_days,
+                          "verified": sol.verified, "iterations": sol.iterations,
+                          "solve_time_s": sol.solve_time_s})
+            if best is None or _better(sol, best):
+                best = sol
+        best.info["candidates"] = tried
+        return best
+
+    def _forced(self, problem, sail):
+        r0, v0 = problem.departure_state()
+        rf, vf = problem.arrival_state(0.0)
+        T = problem.tf_fixed or guesses.flight_time_estimate(r0, v0, rf, vf, sail.ac)
+        rf, _ = problem.arrival_state(T)
+        ph = guesses._phase(math.atan2(r0[1], r0[0]), math.atan2(rf[1], rf[0]))
+        return guesses.Candidate(T, ph + guesses.TWO_PI * self.revs, self.revs)
+
+    def solve_from_shape(self, problem, cand, max_iter=None) -> Solution:
+        """One NLP solve from the cubic-shape guess of a (T, sweep) candidate."""
+        r0, v0 = problem.departure_state()
+        rf, vf = problem.arrival_state(cand.T)
+        shape = guesses.cubic_shape(r0, v0, rf, vf, cand.T, cand.sweep)
+        n_seg = self.segments or max(self.min_segments,
+                                     int(math.ceil(self.segments_per_rev * cand.sweep / guesses.TWO_PI)))
+        x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
+        sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+        sol.info.update({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS})
+        return sol
+
+    def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None) -> Solution:
+        """Solve from node states (N+1, 7), controls (N, 4) = (kappa, d) and Sundman constant."""
+        t_build = time.perf_counter()
+        n_seg = u_guess.shape[0]
+        nlp = _build(problem, n_seg, self.degree)
+        opts = {
+            "ipopt.print_level": 5 if self.verbose else 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": max_iter or self.max_iter,
+            "ipopt.tol": self.tol,
+            "ipopt.constr_viol_tol": self.constr_tol,
+            "ipopt.acceptable_iter": 0,
+            "ipopt.mu_strategy": "adaptive",
+            "ipopt.mu_oracle": "loqo",
+                    }
+        opts.update({f"ipopt.{k}": v for k, v in self.ipopt_options.items()})
+        import casadi as ca
+
+        solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
+        w0 = np.concatenate([x_guess.T.ravel(order="F"), u_guess.T.ravel(order="F"), [c_guess]])
+        build_s = time.perf_counter() - t_build
+        t_solve = time.perf_counter()
+        res = solver(x0=w0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
+        solve_s = time.perf_counter() - t_solve
+        stats = solver.stats()
+        if self.verbose:
+            print({k: v for k, v in stats.items() if k.startswith("t_wall")})
+        w = np.asarray(res["x"]).ravel()
+        n_pts = nlp["n_pts"]
+        W = w[: NX * n_pts].reshape((n_pts, NX))
+        X = W[:: self.degree + 1]  # the segment boundaries
+        U = w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4))
+        sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
+        sol.info["sundman_c"] = float(w[-1])
+        sol.info["segments"] = n_seg
+        sol.verify()
+        return sol
+
+
+def _better(a: Solution, b: Solution) -> bool:
+    """Order: verified before converged before failed; then the shorter flight."""
+    rank = lambda s: (0 if s.verified else 1 if s.converged else 2, s.tf)  # noqa: E731
+    return rank(a) < rank(b)
+
+
+def _s_to_tau(shape):
+    """Map s in [0, 1] (Sundman variable) to tau = t / T along a shape, and the constant c."""
+    tau = np.linspace(0.0, 1.0, 4001)
+    r, _, _ = shape.cartesian(tau)
+    dsdtau = np.linalg.norm(r, axis=1) ** -1.5
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdtau[1:] + dsdtau[:-1]) * np.diff(tau))])
+    total = s[-1]
+    # dt/ds = c r^1.5 with t = T tau and ds/dtau = r^-1.5 / total  =>  c = T total
+    return (lambda sq: np.interp(sq, s / total, tau)), shape.T * total
+
+
+def collocation_points(degree: int) -> np.ndarray:
+    """Legendre-Gauss points on (0, 1), preceded by 0."""
+    return np.concatenate([[0.0], 0.5 * (np.polynomial.legendre.leggauss(degree)[0] + 1.0)])
+
+
+def _guess_from_shape(sail, shape, n_seg, degree):
+    """States at every mesh point (nodes and collocation points), controls, Sundman constant."""
+    to_tau, c = _s_to_tau(shape)
+    tau_c = collocation_points(degree)
+    s_all = (np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg
+    s_all = np.concatenate([s_all, [1.0]])  # (d+1) points per segment, then the final node
+    tau_all = to_tau(s_all)
+    r, v, _ = shape.cartesian(tau_all)
+    x = np.column_stack([r, v, tau_all * shape.T])
+    tau_mid = to_tau((np.arange(n_seg) + 0.5) / n_seg)
+    rm, vm, am = shape.cartesian(tau_mid)
+    from ..dynamics import gravity, inertial_to_rtn
+
+    u = np.zeros((n_seg, 4))
+    lo, hi = sail.kappa_bounds
+    for k in range(n_seg):
+        need = am[k] - gravity(rm[k])
+        rnk = float(np.linalg.norm(rm[k]))
+        kappa, pitch, clock = sail.controls_from_accel(inertial_to_rtn(need, rm[k], vm[k]), rnk)
+        u[k, 0] = min(max(kappa, lo), hi)
+        u[k, 1:] = sail.d_from_angles(pitch, clock)
+    return x, u, c
+
+
+def _build(problem, n_seg: int, degree: int) -> dict:
+    """The NLP (Legendre-Gauss collocation in s) as CasADi SX expressions with its bounds.
+
+    Variables, in order: for each segment its start node and ``degree`` collocation states
+    (7 each), then the final node; the controls (kappa, d) of each segment; the Sundman c.
+    """
+    import casadi as ca
+
+    from ..dynamics import rtn_to_inertial, state_derivative
+
+    sail = problem.sail
+    tau = collocation_points(degree)
+    # Lagrange basis on tau: derivative matrix at the collocation points and end weights.
+    C = np.zeros((degree + 1, degree + 1))
+    D = np.zeros(degree + 1)
+    for j in range(degree + 1):
+        poly = np.poly1d([1.0])
+        for r in range(degree + 1):
+            if r != j:
+                poly *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = poly(1.0)
+        dpoly = np.polyder(poly)
+        for r in range(degree + 1):
+            C[j, r] = dpoly(tau[r])
+    h = 1.0 / n_seg
+
+    xs = ca.SX.sym("x", NX)
+    us = ca.SX.sym("u", 4)
+    cs = ca.SX.sym("c")
+    r, v = xs[:3], xs[3:6]
+    rn = ca.norm_2(r)
+    acc = rtn_to_inertial(sail.accel_rtn(us[0], us[1:4], rn), r, v)
+    rd, vd = state_derivative(r, v, acc)
+    wgt = cs * rn**1.5
+    f = ca.Function("f", [xs, us, cs], [ca.vertcat(rd * wgt, vd * wgt, wgt)])
+
+    n_pts = n_seg * (degree + 1) + 1
+    W = ca.SX.sym("X", NX, n_pts)
+    U = ca.SX.sym("U", 4, n_seg)
+    Cs = ca.SX.sym("c")
+    eqs = []
+    for k in range(n_seg):
+        P = [W[:, k * (degree + 1) + j] for j in range(degree + 1)]
+        for j in range(1, degree + 1):
+            slope = sum(C[r_, j] * P[r_] for r_ in range(degree + 1))
+            eqs.append(slope - h * f(P[j], U[:, k], Cs))
+        end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
+        eqs.append(end - W[:, (k + 1) * (degree + 1)])
+    cons = sail.nlp_constraints(us[0], us[1:4])
+    gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
+    gset = [gfun(U[:, k]) for k in range(n_seg)]
+    arrival = problem.arrival_function()
+    tf = W[6, n_pts - 1]
+    terminal = W[:6, n_pts - 1] - arrival(tf)
+    g = ca.vertcat(*eqs, *gset, terminal)
+    n_dyn = NX * degree * n_seg + NX * n_seg
+    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), np.zeros(6)])
+    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), np.zeros(6)])
+
+    r0, v0 = problem.departure_state()
+    t_lo, t_hi = problem.tf_bounds
+    xlo = np.tile([-60.0] * 3 + [-5.0] * 3 + [0.0], (n_pts, 1))
+    xhi = np.tile([60.0] * 3 + [5.0] * 3 + [t_hi], (n_pts, 1))
+    xlo[0] = xhi[0] = np.concatenate([r0, v0, [0.0]])
+    xlo[-1, 6] = t_lo
+    if problem.tf_fixed is not None:
+        xlo[-1, 6] = xhi[-1, 6] = problem.tf_fixed
+    k_lo, k_hi = sail.kappa_bounds
+    ulo = np.tile([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0], (n_seg, 1))
+    uhi = np.tile([k_hi, 1.0, 1.0, 1.0], (n_seg, 1))
+    w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
+    lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
+    ubx = np.concatenate([xhi.ravel(), uhi.ravel(), [1e4]])
+    objective = tf if problem.tf_fixed is None else 0 * tf
+    return {"nlp": {"x": w, "f": objective, "g": g}, "lbx": lbx, "ubx": ubx, "lbg": lbg,
+            "ubg": ubg, "n_pts": n_pts}
+
+
+def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
+    sail = problem.sail
+    n_seg = U.shape[0]
+    kappa = np.zeros(n_seg)
+    pitch = np.zeros(n_seg)
+    clock = np.zeros(n_seg)
+    for k in range(n_seg):
+        rn = float(np.linalg.norm(X[k, :3]))
+        a = sail.accel_rtn(U[k, 0], U[k, 1:], rn)
+        kappa[k], pitch[k], clock[k] = sail.controls_from_accel(a, rn)
+    status = str(stats.get("return_status", "unknown"))
+    return Solution(
+        problem=problem,
+        method=method.to_dict(),
+        converged=bool(stats.get("success", False)),
+        solver_status=status,
+        iterations=int(stats.get("iter_count", -1)),
+        t_nodes=X[:, 6].copy(),
+        x_nodes=X[:, :6].copy(),
+        kappa=kappa, pitch=pitch, clock=clock,
+        build_time_s=build_s, solve_time_s=solve_s,
+        kappa_raw=U[:, 0].copy(), d_raw=U[:, 1:].copy(),
+    )
+
+
+__all__ = ["ConvergenceError", "Direct"]

@@ -1,0 +1,254 @@
+"""Problems: what to solve, independent of how (the method is an argument of ``solve``).
+
+Two kinds, both exposing the same small interface to the methods, in canonical units with
+time measured in TU from departure:
+
+* :class:`Rendezvous`: leave a body's orbit (zero hyperbolic excess) at an epoch and arrive on
+  a target's position *and* velocity at the arrival epoch, the target's ephemeris evaluated at
+  t0 + tf inside the optimisation (MODEL.md section 4).
+* :class:`PointToPoint`: given Cartesian departure and arrival states (canonical, ECLIPJ2000),
+  flight time free or fixed.
+
+Interface used by methods: ``departure_state() -> (r0, v0)``, ``arrival_state(t) -> (r, v)``
+(NumPy), ``arrival_function()`` (CasADi Function of t in TU -> 6-vector), ``tf_bounds`` (TU),
+``tf_fixed`` (TU or None), ``sail``, ``to_dict()``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .epochs import et_to_iso, parse_epoch
+from .errors import InputError
+from .sail import ESail, SailModel, sail_from_dict
+from .units import DAY_S, TU_DAYS, TU_S
+
+DEFAULT_MAX_DAYS = 7300.0
+"""Default upper bound on the flight time: 20 years (clipped to the ephemeris span)."""
+MIN_TF_DAYS = 1.0
+
+
+def _check_max_days(max_days):
+    if max_days is None:
+        return
+    if not isinstance(max_days, (int, float)) or not math.isfinite(max_days) or max_days <= MIN_TF_DAYS:
+        raise InputError(
+            f"max_days (--max-days) = {max_days!r}: the flight-time bound must be a number of days "
+            f"above {MIN_TF_DAYS:g} (default {DEFAULT_MAX_DAYS:g})."
+        )
+
+
+@dataclass
+class Rendezvous:
+    """Minimum-time rendezvous from ``departure`` to ``target`` leaving at epoch ``depart``.
+
+    ``depart``: an epoch string (TDB unless suffixed UTC) or TDB seconds past J2000.
+    ``max_days``: upper bound on the flight time in days (default 20 years, clipped so the
+    latest arrival stays inside the ephemeris span). ``kernel``: optional SPICE SPK file
+    holding the target.
+    """
+
+    target: str
+    depart: str | float
+    sail: SailModel = field(default_factory=ESail)
+    departure: str = "earth"
+    max_days: float | None = None
+    kernel: str | None = None
+
+    kind = "rendezvous"
+
+    def __post_init__(self):
+        from .ephemeris import get_body
+
+        if not isinstance(self.sail, SailModel):
+            raise InputError(f"sail={self.sail!r}: pass a sail model such as esail.sail.ESail(1.0).")
+        _check_max_days(self.max_days)
+        self.et0 = self.depart if isinstance(self.depart, float) else parse_epoch(self.depart, name="depart (--depart)")
+        self.dep_body = get_body(self.departure)
+        self.tgt_body = get_body(self.target, kernel=self.kernel)
+        if self.dep_body.name == self.tgt_body.name:
+            raise InputError(
+                f"departure and target are both {self.dep_body.name!r}: choose two different bodies."
+            )
+        for body in (self.dep_body, self.tgt_body):
+            start, end = body.span
+            if not (start <= self.et0 <= end):
+                from .errors import EphemerisRangeError
+
+                raise EphemerisRangeError(body.name, self.et0, start, end, body.source)
+        span_end = min(self.dep_body.span[1], self.tgt_body.span[1])
+        room_days = (span_end - self.et0) / DAY_S
+        if self.max_days is None:
+            self.max_days_used = min(DEFAULT_MAX_DAYS, room_days)
+        else:
+            if self.max_days > room_days:
+                raise InputError(
+                    f"max_days (--max-days) = {self.max_days:g}: the latest arrival "
+                    f"{et_to_iso(self.et0 + self.max_days * DAY_S, seconds=False)} lies past the "
+                    f"end of the ephemeris ({et_to_iso(span_end, seconds=False)}); use at most "
+                    f"{math.floor(room_days)} days or an earlier departure."
+                )
+            self.max_days_used = float(self.max_days)
+        if self.max_days_used <= MIN_TF_DAYS:
+            raise InputError(
+                f"depart={et_to_iso(self.et0)}: the ephemeris ends {room_days:.1f} days later; "
+                "choose an earlier departure."
+            )
+
+    # -------------------------------------------------------------- method interface
+    @property
+    def tf_bounds(self) -> tuple[float, float]:
+        return (MIN_TF_DAYS / TU_DAYS, self.max_days_used / TU_DAYS)
+
+    tf_fixed = None
+
+    def departure_state(self):
+        return self.dep_body.state(self.et0)
+
+    def arrival_state(self, t_tu):
+        return self.tgt_body.state(self.et0 + np.asarray(t_tu) * TU_S)
+
+    def arrival_function(self):
+        """CasADi Function: time since departure (TU) -> target state [r; v] (canonical)."""
+        import casadi as ca
+
+        fit = self.tgt_body.casadi_state(self.et0, self.et0 + self.max_days_used * DAY_S)
+        t = ca.SX.sym("t")
+        return ca.Function("arrival", [t], [fit(self.et0 + t * TU_S)])
+
+    def label(self) -> str:
+        return f"{self.dep_body.name} -> {self.tgt_body.name}, depart {et_to_iso(self.et0, seconds=False)}"
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "departure": self.departure,
+            "target": self.target,
+            "depart_tdb": et_to_iso(self.et0),
+            "depart_et": self.et0,
+            "max_days": self.max_days,
+            "kernel": self.kernel,
+            **self.sail.to_dict(),
+        }
+
+
+@dataclass
+class PointToPoint:
+    """Transfer between two Cartesian states (canonical units: AU, AU/TU; ECLIPJ2000).
+
+    ``tf_days``: fixed flight time in days, or None for minimum time (bounded by ``max_days``).
+    """
+
+    r0: tuple
+    v0: tuple
+    rf: tuple
+    vf: tuple
+    sail: SailModel = field(default_factory=ESail)
+    tf_days: float | None = None
+    max_days: float | None = None
+    name: str = "point-to-point"
+
+    kind = "point_to_point"
+    et0 = 0.0
+
+    def __post_init__(self):
+        for key in ("r0", "v0", "rf", "vf"):
+            vec = np.asarray(getattr(self, key), dtype=float)
+            if vec.shape != (3,) or not np.all(np.isfinite(vec)):
+                raise InputError(f"{key}={getattr(self, key)!r}: give three finite numbers (canonical units).")
+            setattr(self, key, vec)
+        for key in ("r0", "rf"):
+            if np.linalg.norm(getattr(self, key)) < 0.01:
+                raise InputError(f"{key}: the position is within 0.01 AU of the Sun; check the units (AU).")
+        _check_max_days(self.max_days)
+        self.max_days_used = float(self.max_days) if self.max_days is not None else DEFAULT_MAX_DAYS
+        if self.tf_days is not None:
+            if not isinstance(self.tf_days, (int, float)) or not (MIN_TF_DAYS < self.tf_days <= self.max_days_used):
+                raise InputError(
+                    f"tf_days={self.tf_days!r}: a fixed flight time must be between {MIN_TF_DAYS:g} "
+                    f"and max_days={self.max_days_used:g} days."
+                )
+
+    @property
+    def tf_bounds(self):
+        return (MIN_TF_DAYS / TU_DAYS, self.max_days_used / TU_DAYS)
+
+    @property
+    def tf_fixed(self):
+        return None if self.tf_days is None else self.tf_days / TU_DAYS
+
+    def departure_state(self):
+        return self.r0.copy(), self.v0.copy()
+
+    def arrival_state(self, t_tu):
+        return self.rf.copy(), self.vf.copy()
+
+    def arrival_function(self):
+        import casadi as ca
+
+        t = ca.SX.sym("t")
+        return ca.Function("arrival", [t], [ca.DM(np.concatenate([self.rf, self.vf])) + 0 * t])
+
+    def label(self) -> str:
+        return self.name
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "name": self.name,
+            "r0": self.r0.tolist(),
+            "v0": self.v0.tolist(),
+            "rf": self.rf.tolist(),
+            "vf": self.vf.tolist(),
+            "tf_days": self.tf_days,
+            "max_days": self.max_days,
+            **self.sail.to_dict(),
+        }
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> "PointToPoint":
+        """Read a JSON problem file: r0, v0, rf, vf (canonical), optional tf_days, max_days, sail keys."""
+        p = Path(path)
+        try:
+            data = json.loads(p.read_text())
+        except FileNotFoundError:
+            raise InputError(f"--problem {path}: no such file.") from None
+        except json.JSONDecodeError as exc:
+            raise InputError(f"--problem {path}: not valid JSON ({exc}).") from None
+        return problem_from_dict(data)
+
+
+SAIL_KEYS = ("sail", "ac_mm_s2", "throttle", "alpha_max_deg")
+
+
+def problem_from_dict(data: dict):
+    """Rebuild a problem from :meth:`to_dict` output (or a hand-written JSON problem file)."""
+    data = dict(data)
+    sail = sail_from_dict({k: data.pop(k) for k in SAIL_KEYS if k in data})
+    kind = data.pop("kind", "point_to_point" if "r0" in data else "rendezvous")
+    if kind == "rendezvous":
+        et = data.pop("depart_et", None)
+        depart = data.pop("depart_tdb", None) or data.pop("depart", None)
+        return Rendezvous(
+            target=data["target"],
+            depart=float(et) if et is not None else depart,
+            sail=sail,
+            departure=data.get("departure", "earth"),
+            max_days=data.get("max_days"),
+            kernel=data.get("kernel"),
+        )
+    if kind == "point_to_point":
+        missing = [k for k in ("r0", "v0", "rf", "vf") if k not in data]
+        if missing:
+            raise InputError(f"point-to-point problem lacks {', '.join(missing)} (canonical 3-vectors).")
+        known = {"r0", "v0", "rf", "vf", "tf_days", "max_days", "name"}
+        unknown = set(data) - known
+        if unknown:
+            raise InputError(f"point-to-point problem: unknown keys {sorted(unknown)}; known: {sorted(known | set(SAIL_KEYS))}.")
+        return PointToPoint(sail=sail, **data)
+    raise InputError(f"problem kind={kind!r}: choose 'rendezvous' or 'point_to_point'.")

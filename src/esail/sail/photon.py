@@ -1,0 +1,108 @@
+"""The ideal photon (solar) sail, for comparison (MODEL.md section 3, ESA pykep's convention).
+
+    a = c (r_E / r)^2 cos^2(alpha) n_hat,   n_hat = cos(alpha) r_hat + sin(alpha) (...)
+
+with cone angle alpha in [0, 90] deg between the sail normal n_hat and r_hat. esail reports
+the clock angle sigma measured from t_hat towards h_hat, so that n_hat = cos(alpha) r_hat +
+sin(alpha) cos(sigma) t_hat + sin(alpha) sin(sigma) h_hat; pykep's clock angle is
+beta = 90 deg - sigma. The solver form uses d = n_hat. Thrust falls as 1/r^2 and can never
+point sunward. ``throttle="free"`` allows kappa in [0, 1] (a furlable sail).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import _math as m
+from .base import SailModel
+
+
+@dataclass(frozen=True)
+class PhotonSail(SailModel):
+    """Ideal flat photon sail; thrust falls as 1/r^2."""
+
+    kind = "photon"
+
+    def scale(self, r):
+        return self.ac / r**2
+
+    def accel_rtn(self, kappa, d, r):
+        return (kappa * self.ac / r**2) * d[0] ** 2 * d
+
+    def d_from_angles(self, pitch, clock):
+        p = np.asarray(pitch, dtype=float)
+        return np.array([np.cos(p), np.sin(p) * np.cos(clock), np.sin(p) * np.sin(clock)])
+
+    def d_lower_bound_radial(self) -> float:
+        return max(0.0, math.cos(self.alpha_max))
+
+    def nlp_constraints(self, kappa, d):
+        return [(m.dot(d, d), 1.0, 1.0)]
+
+    def guess_d(self) -> np.ndarray:
+        # atan(1/sqrt 2) = 35.26 deg maximises the transverse thrust cos^2 a sin a.
+        pitch = min(math.atan(1.0 / math.sqrt(2.0)), self.alpha_max)
+        return self.d_from_angles(pitch, 0.0)
+
+    # ---------------------------------------------------------- set geometry (NumPy)
+    def _curve(self, phi):
+        c = math.cos(phi)
+        return c**3, c * c * math.sin(phi)
+
+    def _contains_unit(self, x, y, tol):
+        rho = math.hypot(x, y)
+        if rho <= tol and self.throttle == "free":
+            return True
+        phi = math.atan2(y, x)
+        if phi > self.alpha_max + tol or x < -tol:
+            return False
+        outer = math.cos(min(phi, self.alpha_max)) ** 2
+        if self.throttle == "on":
+            return abs(rho - outer) <= tol
+        return rho <= outer + tol
+
+    def _project_unit(self, x, y):
+        from scipy.optimize import minimize_scalar
+
+        def dist2(phi):
+            cx, cy = self._curve(phi)
+            return (cx - x) ** 2 + (cy - y) ** 2
+
+        # The curve is not convex in general: seed the 1-D search from a dense sample.
+        grid = np.linspace(0.0, self.alpha_max, 721)
+        k = int(np.argmin([dist2(p) for p in grid]))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        best = minimize_scalar(dist2, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+        cands = [self._curve(float(best.x))]
+        if self.throttle == "free":
+            ex, ey = self._curve(self.alpha_max)
+            e2 = ex * ex + ey * ey
+            s = min(max((x * ex + y * ey) / e2, 0.0), 1.0) if e2 > 0 else 0.0
+            cands.append((s * ex, s * ey))
+        return min(cands, key=lambda c: (c[0] - x) ** 2 + (c[1] - y) ** 2)
+
+    def controls_from_accel(self, a_rtn, r):
+        a = self.project(a_rtn, r) / self.scale(r)
+        size = float(np.linalg.norm(a))
+        if size < 1e-14:
+            return 0.0, 0.0, 0.0
+        u = a / size
+        pitch = math.acos(min(max(u[0], -1.0), 1.0))
+        kappa = 1.0 if self.throttle == "on" else min(size / max(math.cos(pitch) ** 2, 1e-300), 1.0)
+        clock = math.atan2(u[2], u[1]) if math.hypot(u[1], u[2]) > 1e-14 else 0.0
+        return kappa, pitch, clock
+
+    def bubble(self, r):
+        scale = float(self.scale(r))
+        pitch_t = min(math.atan(1.0 / math.sqrt(2.0)), self.alpha_max)
+        return {
+            "scale": scale,
+            "max_radial": scale,
+            "max_transverse": scale * math.cos(pitch_t) ** 2 * math.sin(pitch_t),
+            "pitch_of_max_transverse_deg": math.degrees(pitch_t),
+            "cone_half_angle_deg": math.degrees(self.alpha_max),
+            "pitch_at_cone_edge_deg": math.degrees(self.alpha_max),
+        }

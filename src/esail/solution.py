@@ -1,0 +1,215 @@
+"""The one result type every method returns.
+
+A :class:`Solution` holds the discretised trajectory in canonical units (node times in TU
+from departure, node states [r AU, v AU/TU] in ECLIPJ2000) and the control history, piecewise
+constant per segment [t_k, t_k+1] in the RTN frame, as throttle kappa, pitch and clock
+(radians). It can verify itself (:mod:`esail.verify`), write itself as JSON and CSV in user
+units (days, km, km/s, degrees), and be read back.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .epochs import et_to_iso
+from .units import AU_KM, DAY_S, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
+
+SCHEMA_VERSION = 1
+CSV_COLUMNS = ["t_days", "x_km", "y_km", "z_km", "vx_km_s", "vy_km_s", "vz_km_s",
+               "kappa", "pitch_deg", "clock_deg", "r_au"]
+
+
+@dataclass
+class Solution:
+    problem: object
+    method: dict
+    converged: bool
+    solver_status: str
+    iterations: int
+    t_nodes: np.ndarray
+    x_nodes: np.ndarray
+    kappa: np.ndarray
+    pitch: np.ndarray
+    clock: np.ndarray
+    build_time_s: float = 0.0
+    solve_time_s: float = 0.0
+    kappa_raw: np.ndarray | None = None
+    d_raw: np.ndarray | None = None
+    verification: dict | None = None
+    info: dict = field(default_factory=dict)
+
+    # ---------------------------------------------------------------- derived
+    @property
+    def tf(self) -> float:
+        """Flight time in TU."""
+        return float(self.t_nodes[-1])
+
+    @property
+    def tf_days(self) -> float:
+        return self.tf * TU_DAYS
+
+    @property
+    def departure_et(self) -> float:
+        return float(self.problem.et0)
+
+    @property
+    def arrival_et(self) -> float:
+        return self.departure_et + self.tf * TU_S
+
+    @property
+    def verified(self) -> bool:
+        return bool(self.verification and self.verification.get("passed"))
+
+    def verify(self) -> dict:
+        """Re-integrate the control history independently (DOP853) and store the figures."""
+        from .verify import verify
+
+        self.verification = verify(self, self.problem)
+        return self.verification
+
+    def verdict(self) -> str:
+        if not self.converged:
+            return f"NOT CONVERGED ({self.solver_status})"
+        if self.verification is None:
+            return "converged, not verified"
+        v = self.verification
+        if v["passed"]:
+            return "VERIFIED: the re-integrated controls reach the target within tolerance"
+        return (f"converged but FAILED verification (miss {v['position_miss_km']:.3g} km, "
+                f"{v['velocity_miss_m_s']:.3g} m/s, control violation {v['max_control_violation']:.2g})")
+
+    def trajectory(self) -> dict:
+        """The node history in user units: the CSV's columns as arrays."""
+        n = len(self.kappa)
+        seg = np.minimum(np.arange(n + 1), n - 1)  # the last node repeats the last segment's control
+        x = np.asarray(self.x_nodes)
+        return {
+            "t_days": np.asarray(self.t_nodes) * TU_DAYS,
+            "x_km": x[:, 0] * AU_KM, "y_km": x[:, 1] * AU_KM, "z_km": x[:, 2] * AU_KM,
+            "vx_km_s": x[:, 3] * VU_KM_S, "vy_km_s": x[:, 4] * VU_KM_S, "vz_km_s": x[:, 5] * VU_KM_S,
+            "kappa": np.asarray(self.kappa)[seg],
+            "pitch_deg": np.degrees(np.asarray(self.pitch))[seg],
+            "clock_deg": np.degrees(np.asarray(self.clock))[seg],
+            "r_au": np.linalg.norm(x[:, :3], axis=1),
+        }
+
+    # ---------------------------------------------------------------- serialise
+    def to_dict(self) -> dict:
+        from .cli.common import _clean
+
+        return _clean({
+            "schema_version": SCHEMA_VERSION,
+            "esail_version": __version__,
+            "problem": self.problem.to_dict(),
+            "method": self.method,
+            "converged": self.converged,
+            "solver_status": self.solver_status,
+            "iterations": self.iterations,
+            "build_time_s": self.build_time_s,
+            "solve_time_s": self.solve_time_s,
+            "tf_days": self.tf_days,
+            "tf_years": self.tf_days / JULIAN_YEAR_DAYS,
+            "departure_tdb": et_to_iso(self.departure_et),
+            "arrival_tdb": et_to_iso(self.arrival_et),
+            "frame": "ECLIPJ2000",
+            "units": {"t": "days from departure", "position": "km", "velocity": "km/s",
+                      "angles": "degrees", "controls": "piecewise constant per segment, RTN frame"},
+            "verification": self.verification,
+            "info": self.info,
+            "trajectory": self.trajectory(),
+            "raw": {
+                "t_tu": self.t_nodes, "x_canonical": self.x_nodes,
+                "kappa": self.kappa, "pitch_rad": self.pitch, "clock_rad": self.clock,
+                "kappa_raw": self.kappa_raw, "d_raw": self.d_raw,
+            },
+        })
+
+    def to_json(self, path: str | Path | None = None) -> str:
+        text = json.dumps(self.to_dict(), indent=1)
+        if path is not None:
+            atomic_write(Path(path), text)
+        return text
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Solution":
+        from .problem import problem_from_dict
+
+        raw = data["raw"]
+        opt = lambda key: None if raw.get(key) is None else np.asarray(raw[key], dtype=float)  # noqa: E731
+        return cls(
+            problem=problem_from_dict(data["problem"]),
+            method=data["method"],
+            converged=bool(data["converged"]),
+            solver_status=data["solver_status"],
+            iterations=int(data["iterations"]),
+            t_nodes=np.asarray(raw["t_tu"], dtype=float),
+            x_nodes=np.asarray(raw["x_canonical"], dtype=float),
+            kappa=np.asarray(raw["kappa"], dtype=float),
+            pitch=np.asarray(raw["pitch_rad"], dtype=float),
+            clock=np.asarray(raw["clock_rad"], dtype=float),
+            build_time_s=float(data.get("build_time_s", 0.0)),
+            solve_time_s=float(data.get("solve_time_s", 0.0)),
+            kappa_raw=opt("kappa_raw"),
+            d_raw=opt("d_raw"),
+            verification=data.get("verification"),
+            info=data.get("info", {}),
+        )
+
+    @classmethod
+    def from_json(cls, source: str | Path) -> "Solution":
+        """Read a solution from a JSON string or a file path."""
+        text = str(source)
+        if not text.lstrip().startswith("{"):
+            text = Path(source).read_text()
+        return cls.from_dict(json.loads(text))
+
+    def write(self, out_dir: str | Path) -> dict:
+        """Write solution.json and trajectory.csv into out_dir (atomically). Returns the paths.
+
+        A failed solve never replaces a converged solution already there: it goes to
+        solution.failed.json instead.
+        """
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        target = out / "solution.json"
+        if not self.converged and target.exists():
+            try:
+                previous = json.loads(target.read_text())
+                if previous.get("converged"):
+                    target = out / "solution.failed.json"
+            except (OSError, json.JSONDecodeError):
+                pass
+        self.to_json(target)
+        paths = {"solution": str(target)}
+        if target.name == "solution.json":
+            traj = self.trajectory()
+            buf = io.StringIO()
+            writer = csv.writer(buf, lineterminator="\n")
+            writer.writerow(CSV_COLUMNS)
+            for row in zip(*(traj[c] for c in CSV_COLUMNS)):
+                writer.writerow([f"{v:.10g}" for v in row])
+            atomic_write(out / "trajectory.csv", buf.getvalue())
+            paths["trajectory"] = str(out / "trajectory.csv")
+        return paths
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write text to path via a temporary file and a rename, so no reader sees half a file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,113 @@
+"""Independent verification of a solution (MODEL.md section 7).
+
+The solution's own control history (kappa, pitch, clock, piecewise constant in the RTN frame
+over each segment [t_k, t_k+1]) is re-integrated through the true dynamics with SciPy's DOP853
+at tight tolerances, from the true departure state, independently of the transcription the
+solver used. Reported:
+
+* ``position_miss_km``, ``velocity_miss_m_s``: end state against the target at the arrival epoch;
+* ``max_segment_defect_km``: each segment integrated from the solver's own node state, against
+  the solver's next node (the transcription error);
+* ``max_control_violation``: the largest distance of the solver's raw controls from the
+  attainable set, as a fraction of the local scale a_c r_E / r (0 means inside).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .units import AU_KM, VU_KM_S
+
+DEFAULT_RTOL = 1e-11
+DEFAULT_ATOL = 1e-13
+POSITION_TOLERANCE_KM = 100.0
+VELOCITY_TOLERANCE_M_S = 0.01
+CONTROL_TOLERANCE = 1e-6
+
+
+def rhs_function(sail):
+    """CasADi Function (x[6], kappa, d[3]) -> x' (canonical), built from esail.dynamics and the sail.
+
+    Evaluating a compiled CasADi graph from NumPy is both the single source of truth and
+    faster than small-array NumPy arithmetic.
+    """
+    import casadi as ca
+
+    from .dynamics import rtn_to_inertial, state_derivative
+
+    x = ca.SX.sym("x", 6)
+    kappa = ca.SX.sym("kappa")
+    d = ca.SX.sym("d", 3)
+    r, v = x[:3], x[3:]
+    a = rtn_to_inertial(sail.accel_rtn(kappa, d, ca.norm_2(r)), r, v)
+    rdot, vdot = state_derivative(r, v, a)
+    return ca.Function("rhs", [x, kappa, d], [ca.vertcat(rdot, vdot)])
+
+
+def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
+                       rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, dense=0):
+    """Integrate piecewise-constant RTN controls with DOP853.
+
+    ``restart``: optional (N+1, 6) node states; when given, segment k starts from restart[k]
+    (for defects) instead of the propagated state. Returns the (N+1, 6) states at the nodes,
+    and, when ``dense`` > 0, a list of (t, x) samples with ``dense`` points per segment.
+    """
+    from scipy.integrate import solve_ivp
+
+    f = rhs_function(sail)
+    x = np.asarray(x0, dtype=float)
+    out = [x.copy()]
+    samples = []
+    for k in range(len(t_nodes) - 1):
+        start = restart[k] if restart is not None else x
+        dk = sail.d_from_angles(pitch[k], clock[k])
+        kk = float(kappa[k])
+
+        def rhs(_t, y, kk=kk, dk=dk):
+            return np.asarray(f(y, kk, dk)).ravel()
+
+        t_eval = np.linspace(t_nodes[k], t_nodes[k + 1], dense) if dense else None
+        sol = solve_ivp(rhs, (t_nodes[k], t_nodes[k + 1]), start, method="DOP853",
+                        rtol=rtol, atol=atol, t_eval=t_eval)
+        x = sol.y[:, -1]
+        out.append(x.copy())
+        if dense:
+            samples.append((sol.t, sol.y.T))
+    return (np.array(out), samples) if dense else np.array(out)
+
+
+def verify(solution, problem) -> dict:
+    """Re-integrate ``solution``'s controls for ``problem`` and measure how well it holds."""
+    sail = problem.sail
+    t = np.asarray(solution.t_nodes)
+    r0, v0 = problem.departure_state()
+    x0 = np.concatenate([r0, v0])
+    path = propagate_segments(sail, x0, t, solution.kappa, solution.pitch, solution.clock)
+    nodes = np.asarray(solution.x_nodes)
+    defects = propagate_segments(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
+                                 restart=nodes)
+    rf, vf = problem.arrival_state(t[-1])
+    pos_miss = float(np.linalg.norm(path[-1, :3] - rf) * AU_KM)
+    vel_miss = float(np.linalg.norm(path[-1, 3:] - vf) * VU_KM_S * 1e3)
+    seg_defect = float(np.max(np.linalg.norm(defects[1:, :3] - nodes[1:, :3], axis=1)) * AU_KM)
+    violation = 0.0
+    if solution.d_raw is not None:
+        for k in range(len(t) - 1):
+            rn = float(np.linalg.norm(nodes[k, :3]))
+            a = sail.accel_rtn(float(solution.kappa_raw[k]), np.asarray(solution.d_raw[k]), rn)
+            violation = max(violation, sail.distance(a, rn))
+    ok = (pos_miss <= POSITION_TOLERANCE_KM and vel_miss <= VELOCITY_TOLERANCE_M_S
+          and violation <= CONTROL_TOLERANCE)
+    return {
+        "position_miss_km": pos_miss,
+        "velocity_miss_m_s": vel_miss,
+        "max_segment_defect_km": seg_defect,
+        "max_control_violation": violation,
+        "integrator": f"scipy DOP853 rtol={DEFAULT_RTOL:g} atol={DEFAULT_ATOL:g}",
+        "tolerances": {
+            "position_km": POSITION_TOLERANCE_KM,
+            "velocity_m_s": VELOCITY_TOLERANCE_M_S,
+            "control": CONTROL_TOLERANCE,
+        },
+        "passed": bool(ok),
+    }
