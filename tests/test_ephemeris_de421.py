@@ -56,7 +56,8 @@ def test_earth_is_the_planet_not_the_barycentre():
 def test_heliocentric_not_barycentric():
     # Earth's heliocentric distance stays within perihelion/aphelion; the SSB-relative one
     # would stray by up to ~0.01 AU (the Sun's wobble)
-    r, _ = get_body("Earth").state(np.linspace(parse_epoch("2030-01-01"), parse_epoch("2031-01-01"), 200))
+    year = np.linspace(parse_epoch("2030-01-01"), parse_epoch("2031-01-01"), 200)
+    r, _ = get_body("Earth").state(year)
     d = np.linalg.norm(r, axis=1)
     assert 0.9832 < d.min() < 0.9834 and 1.0166 < d.max() < 1.0168
 

@@ -47,7 +47,7 @@ def integrate(r0, v0, t_tu, rtol):
 # -- Kepler's equation --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("e", [0.0, 0.1, 0.5, 0.9, 0.99, 0.999])
+@pytest.mark.parametrize("e", [0.0, 0.1, 0.5, 0.9, 0.99, 0.999, 0.999999])
 def test_solve_kepler_residual_dense_grid(e):
     m = np.concatenate([np.linspace(-math.pi, math.pi, 20001), np.geomspace(1e-12, 1e-2, 500)])
     ecc = solve_kepler(m, e)
@@ -173,7 +173,8 @@ def test_orbital_elements_validation(field, value, message):
 # ~2 km after ten years, shrinking tenfold per decade of rtol, so that case uses 1e-13.
 @pytest.mark.parametrize(
     "e, a, rtol",
-    [(0.0, 1.0, 1e-12), (0.1, 1.2, 1e-12), (0.5, 1.5, 1e-12), (0.9, 1.3, 1e-12), (0.99, 1.3, 1e-13)],
+    [(0.0, 1.0, 1e-12), (0.1, 1.2, 1e-12), (0.5, 1.5, 1e-12), (0.9, 1.3, 1e-12),
+     (0.99, 1.3, 1e-13)],  # fmt: skip
 )
 def test_kepler_propagation_matches_integration(e, a, rtol):
     el = OrbitalElements(a, e, 10.0, 30.0, 40.0, 5.0)

@@ -21,7 +21,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..epochs import et_to_iso
-from ..errors import UnknownBodyError
+from ..errors import InputError, UnknownBodyError
 from . import catalog, de421
 from .base import Ephemeris
 from .elements import elements_from_mapping, load_elements_file
@@ -51,25 +51,24 @@ __all__ = [
     "state_to_elements",
 ]
 
-# Planet lookup keys. Bare numbers mean asteroid numbers (the catalogue), except the NAIF ids
-# of DE421's planets proper; the barycentres 5..9 are reached by name only, because "4" is
-# Vesta, not the Mars barycentre, to anyone picking a target.
+# Planet lookup keys: names and the NAIF ids that ``list_bodies`` shows. The barycentre ids
+# 5..9 win over asteroids 5..9 (none is in the catalogue); the Mercury..Mars barycentre ids
+# 1..4 are not planet keys, because "1" and "4" are Ceres and Vesta to anyone picking a target.
 _PLANET_KEYS: dict[str, int] = {}
 for _name, _naif in (
     ("mercury", 199), ("venus", 299), ("earth", 399), ("moon", 301), ("mars", 499),
     ("jupiter", 5), ("saturn", 6), ("uranus", 7), ("neptune", 8), ("pluto", 9),
 ):  # fmt: skip
-    _PLANET_KEYS[_name] = _naif
-    if _naif > 99:
-        _PLANET_KEYS[str(_naif)] = _naif
-    else:
+    _PLANET_KEYS[_name] = _PLANET_KEYS[str(_naif)] = _naif
+    if _naif < 10:
         _PLANET_KEYS[f"{_name} barycenter"] = _PLANET_KEYS[f"{_name} barycentre"] = _naif
+del _name, _naif
 
 
 def get_body(name: str | int | None, *, kernel: str | Path | None = None) -> Ephemeris:
     """The ephemeris of body ``name`` (cached).
 
-    Without ``kernel``: DE421 planets first (``"Mars"``, ``"499"``), then the bundled
+    Without ``kernel``: DE421 planets first (``"Mars"``, NAIF id ``"499"``), then the bundled
     catalogue (``"didymos"``, ``"65803"``, ``"(65803) Didymos"``, ``"1999 JU3"``), all
     case-insensitive. With ``kernel`` (path to an SPK file): the object ``name`` (SPICE name or
     NAIF id; a catalogue name also tries the ids 2000000 + n and 20000000 + n) in that kernel;
@@ -80,8 +79,11 @@ def get_body(name: str | int | None, *, kernel: str | Path | None = None) -> Eph
     if kernel is not None:
         path = str(Path(kernel).expanduser().resolve())
         return _kernel_body(path, None if name is None else str(name).strip())
-    if name is None:
-        raise UnknownBodyError("", [])
+    if name is None or not str(name).strip():
+        raise InputError(
+            "no body named: give a planet or asteroid name or number (run 'esail bodies'), or "
+            "a kernel whose only object is the body."
+        )
     return _named_body(str(name).strip())
 
 
@@ -116,7 +118,8 @@ def suggestions(name: str, n: int = 4) -> list[str]:
         displays.setdefault(key, de421.planet(naif).name)
     for key in catalog.lookup_keys():
         displays.setdefault(key, catalog.find(key).name)
-    matches = difflib.get_close_matches(catalog.normalize(name), list(displays), n=3 * n, cutoff=0.6)
+    key = catalog.normalize(name)
+    matches = difflib.get_close_matches(key, list(displays), n=3 * n, cutoff=0.6)
     return list(dict.fromkeys(displays[m] for m in matches))[:n]
 
 

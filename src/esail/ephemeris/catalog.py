@@ -85,7 +85,8 @@ def _body(row: dict[str, str], prov: dict[str, str]) -> KeplerEphemeris:
 def bodies() -> tuple[KeplerEphemeris, ...]:
     """Every catalogue body, in file order."""
     provenance = {row["number"]: row for row in _read_csv("small_bodies_provenance.csv")}
-    return tuple(_body(row, provenance.get(row["number"], {})) for row in _read_csv("small_bodies.csv"))
+    rows = _read_csv("small_bodies.csv")
+    return tuple(_body(row, provenance.get(row["number"], {})) for row in rows)
 
 
 def _keys(body: KeplerEphemeris) -> list[str]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..units import AU_KM, DAY_S, VU_KM_S
 from .base import as_epochs, check_in_span, shape_state
-from .fit import TOL_KM, EphemerisFit, fit_state, spacing_days
+from .fit import TOL_KM, TOL_M_S, EphemerisFit, fit_state, spacing_days
 from .frames import ICRF_TO_ECLIPJ2000
 
 KERNEL_NAME = "de421.bsp"
@@ -160,13 +160,15 @@ class PlanetEphemeris:
         """Initial knot spacing of the CasADi fit (days), from the body's periodic terms."""
         return spacing_days(self._planet.terms)
 
-    def fit(self, et_start: float, et_end: float, *, tol_km: float = TOL_KM) -> EphemerisFit:
+    def fit(
+        self, et_start: float, et_end: float, *, tol_km: float = TOL_KM, tol_m_s: float = TOL_M_S
+    ) -> EphemerisFit:
         """Cached quintic-spline fit of this body on ``[et_start, et_end]`` (TDB s past J2000).
 
-        The fit's position error, measured against DE421 between the nodes, is at most
-        ``tol_km`` (see :mod:`esail.ephemeris.fit`).
+        The fit's errors, measured against DE421 between the nodes, are at most ``tol_km`` in
+        position and ``tol_m_s`` in velocity (see :mod:`esail.ephemeris.fit`).
         """
-        return _fit(self.naif_id, float(et_start), float(et_end), float(tol_km))
+        return _fit(self.naif_id, float(et_start), float(et_end), float(tol_km), float(tol_m_s))
 
     def casadi_state(self, et_start: float, et_end: float):
         """``casadi.Function`` ``et -> [r (AU); v (AU/TU)]`` fitted to DE421 on the window.
@@ -193,7 +195,9 @@ def planets() -> list[PlanetEphemeris]:
 
 
 @lru_cache(maxsize=64)
-def _fit(naif_id: int, et_start: float, et_end: float, tol_km: float) -> EphemerisFit:
+def _fit(
+    naif_id: int, et_start: float, et_end: float, tol_km: float, tol_m_s: float
+) -> EphemerisFit:
     body = planet(naif_id)
     return fit_state(
         body.name,
@@ -204,5 +208,6 @@ def _fit(naif_id: int, et_start: float, et_end: float, tol_km: float) -> Ephemer
         et_end,
         body.fit_spacing_days,
         tol_km=tol_km,
+        tol_m_s=tol_m_s,
     )
 

@@ -44,8 +44,8 @@ def _epoch(value, where: str) -> float:
         return parse_epoch(value.isoformat(), name=f"{where}epoch")
     if not isinstance(value, str):
         raise InputError(
-            f"{where}epoch={value!r} must be a date string such as \"2026-06-09\" (TDB) or a Julian "
-            "date written \"JD2461200.5\"."
+            f"{where}epoch={value!r} must be a date string such as \"2026-06-09\" (TDB) or a "
+            "Julian date written \"JD2461200.5\"."
         )
     return parse_epoch(value, name=f"{where}epoch")
 
@@ -77,8 +77,12 @@ def elements_from_mapping(data: Mapping, *, where: str = "") -> KeplerEphemeris:
     if not isinstance(name, str) or not name.strip():
         raise InputError(f"{where}name={name!r} must be a non-empty string naming the body.")
     number = data.get("number")
-    if number is not None and (isinstance(number, bool) or not isinstance(number, int) or number < 1):
-        raise InputError(f"{where}number={number!r} must be a positive integer (the asteroid number).")
+    if number is not None and (
+        isinstance(number, bool) or not isinstance(number, int) or number < 1
+    ):
+        raise InputError(
+            f"{where}number={number!r} must be a positive integer (the asteroid number)."
+        )
     for key in ("designation", "source", "source_url"):
         if data.get(key) is not None and not isinstance(data[key], str):
             raise InputError(f"{where}{key}={data[key]!r} must be a string.")
@@ -87,7 +91,8 @@ def elements_from_mapping(data: Mapping, *, where: str = "") -> KeplerEphemeris:
     except InputError as exc:
         raise InputError(f"{where}{exc}") from None
     epoch_et = _epoch(data["epoch"], where)
-    source = data.get("source") or f"Kepler: user elements{' (' + where.rstrip(': ') + ')' if where else ''}"
+    origin = f" ({where.rstrip(': ')})" if where else ""
+    source = data.get("source") or f"Kepler: user elements{origin}"
     return KeplerEphemeris(
         name.strip(),
         elements,
@@ -100,7 +105,7 @@ def elements_from_mapping(data: Mapping, *, where: str = "") -> KeplerEphemeris:
 
 
 def load_elements_file(path: str | Path) -> KeplerEphemeris:
-    """Read orbital elements from a ``.toml`` or ``.json`` file (keys as in the module docstring)."""
+    """Orbital elements from a ``.toml`` or ``.json`` file (keys as in the module docstring)."""
     path = Path(path)
     where = f"{path.name}: "
     if not path.is_file():
@@ -121,6 +126,7 @@ def load_elements_file(path: str | Path) -> KeplerEphemeris:
             raise InputError(f"{where}not valid JSON: {exc}.") from None
     else:
         raise InputError(
-            f"elements file {str(path)!r} must end in .toml or .json (got {path.suffix or 'no suffix'!r})."
+            f"elements file {str(path)!r} must end in .toml or .json "
+            f"(got {path.suffix or 'no suffix'!r})."
         )
     return elements_from_mapping(data, where=where)

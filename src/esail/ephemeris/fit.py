@@ -3,10 +3,12 @@
 Why a quintic B-spline of position, with velocity as its exact derivative:
 
 * CasADi's ``bspline`` interpolant is a native node: it evaluates on SX and MX, finds the
-  knot interval by lookup (cost independent of the window length) and has exact derivatives
-  of every order. IPOPT's exact Hessian of a rendezvous constraint needs d^2/dt^2 of [r; v],
-  i.e. d^3 r / dt^3; a quintic spline is C^4, so those are continuous, where a piecewise
-  Chebyshev fit (the form of the DE files themselves) jumps at every segment boundary.
+  knot interval by a lookup (so a 15-year window costs no more per call than a month) and
+  has exact derivatives of every order. IPOPT's exact Hessian of a rendezvous constraint
+  needs d^2/dt^2 of [r; v], i.e. d^3 r / dt^3; a quintic spline is C^4, so those are
+  continuous, where a piecewise Chebyshev fit (the form of the DE files themselves) has
+  derivatives that jump at every segment boundary, and selecting the segment of a symbolic
+  epoch would need a branch per segment.
 * Velocity is the time derivative of the position spline, not a second independent fit, so
   the NLP sees a self-consistent state (dr/dt = v exactly). Its error against the source is
   measured and reported next to the position error.
@@ -14,6 +16,9 @@ Why a quintic B-spline of position, with velocity as its exact derivative:
   body's orbital period through the interpolation-error model ``spacing_days`` below, and
   the error is then *measured* at every midpoint between nodes (where it peaks) and the
   spacing halved until it meets the tolerance.
+* Beyond its outermost nodes the spline continues as its second-order Taylor expansion (see
+  ``_state_function``), so an optimiser stepping seconds past the window never meets the
+  B-spline's zero outside its support.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, InputError
 from ..units import AU_KM, DAY_S, TU_S, VU_KM_S
 from .base import check_window, function_name
 
@@ -40,6 +45,10 @@ its least accurate part, so they are pushed outside the window (where the span a
 
 TOL_KM = 1.0
 """Default bound on the fit's position error, km, at the check points."""
+
+TOL_M_S = 0.01
+"""Default bound on the fit's velocity error, m/s: a safety net; DE421 fits reach ~1e-4 m/s
+inside the window and ~5e-4 m/s at a window end that coincides with the kernel's end."""
 
 TARGET_KM = 0.01
 """Position error the initial knot spacing aims at (the tolerance is then met with margin)."""
@@ -72,15 +81,15 @@ def spacing_days(terms, target_km: float = TARGET_KM) -> float:
     return min(spacings)
 
 
-
 @dataclass(frozen=True, eq=False)
 class EphemerisFit:
     """A fitted CasADi state function and its measured accuracy.
 
     ``function``: ``et -> [r (AU); v (AU/TU)]``, heliocentric ECLIPJ2000, valid on
     ``[et_start, et_end]`` (TDB s past J2000). ``max_error_km`` and ``max_error_m_s`` are the
-    largest position and velocity deviations from the source at the ``n_check`` midpoints
-    between nodes inside the window. ``spacing_days`` is the final node spacing.
+    largest position and velocity deviations from the source at the ``n_check`` check points
+    (every midpoint between nodes in the window, and its two ends). ``spacing_days`` is the
+    final node spacing; ``refinements`` how often the initial spacing was halved.
     """
 
     body: str
@@ -98,6 +107,28 @@ class EphemerisFit:
     refinements: int
 
 
+def _state_function(ca, name: str, spline, a: float, h: float, lo: float, hi: float):
+    """``et -> [r; v]`` from the position spline in node units ``u = (et - a) / h``.
+
+    CasADi's B-spline is zero outside its nodes. When the window ends at the kernel's end there
+    are no padding nodes, and IPOPT's bound relaxation (~1e-8 relative) can step a few seconds
+    past it; so beyond the nodes the spline is continued by its second-order Taylor expansion
+    at the end node, which is C^2 there and exact to far below a metre for such steps.
+    """
+    w = ca.SX.sym("w")
+    value = spline(w)
+    slope = ca.jacobian(value, w)
+    taylor = ca.Function(f"{name}_taylor", [w], [value, slope, ca.jacobian(slope, w)])
+    et = ca.SX.sym("et")
+    u = (et - a) / h
+    inside = ca.fmin(ca.fmax(u, lo), hi)
+    beyond = u - inside  # 0 inside the nodes
+    r0, r1, r2 = taylor(inside)
+    r = r0 + beyond * (r1 + 0.5 * beyond * r2)
+    v = ca.jacobian(r, et) * TU_S  # AU/s -> AU/TU
+    return ca.Function(name, [et], [ca.vertcat(r, v)], ["et"], ["state"])
+
+
 def fit_state(
     body: str,
     source: str,
@@ -108,16 +139,23 @@ def fit_state(
     initial_spacing_days: float,
     *,
     tol_km: float = TOL_KM,
+    tol_m_s: float = TOL_M_S,
 ) -> EphemerisFit:
     """Fit ``state`` (et array -> (r AU, v AU/TU), ECLIPJ2000) on ``[et_start, et_end]``.
 
-    Halves the spacing until the measured position error is at most ``tol_km``; raises
+    The error is measured at every midpoint between nodes and at both window ends (where the
+    spline's end conditions bite if the kernel allows no padding). The spacing is halved until
+    the position error is at most ``tol_km`` and the velocity error at most ``tol_m_s``; raises
     ``EphemerisRangeError`` if the window leaves ``span`` and ``ConvergenceError`` if the
     tolerance cannot be met.
     """
     import casadi as ca
 
     started = time.perf_counter()
+    if not (tol_km > 0.0 and tol_m_s > 0.0):
+        raise InputError(
+            f"tol_km={tol_km!r}, tol_m_s={tol_m_s!r}: fit tolerances must be positive (km, m/s)."
+        )
     a, b = check_window(et_start, et_end, span, body, source)
     spacing_s = float(initial_spacing_days) * DAY_S
     for refinement in range(_MAX_REFINEMENTS + 1):
@@ -135,24 +173,21 @@ def fit_state(
             # csparse solves the banded collocation system about 4x faster than the default
             {"degree": [DEGREE], "linear_solver": "csparse"},
         )
-        et = ca.SX.sym("et")
-        r = spline((et - a) / h)
-        v = ca.jacobian(r, et) * TU_S  # AU/s -> AU/TU
-        function = ca.Function(function_name(body), [et], [ca.vertcat(r, v)], ["et"], ["state"])
+        function = _state_function(ca, function_name(body), spline, a, h, nodes[0], nodes[-1])
 
-        check = a + h * (np.arange(n) + 0.5)
-        fitted = np.asarray(function.map(n)(check.reshape(1, -1))).T
+        check = np.concatenate([[a], a + h * (np.arange(n) + 0.5), [b]])
+        fitted = np.asarray(function.map(len(check))(check.reshape(1, -1))).T
         r_ref, v_ref = state(check)
         err_km = float(np.max(np.linalg.norm(fitted[:, :3] - r_ref, axis=1))) * AU_KM
         err_m_s = float(np.max(np.linalg.norm(fitted[:, 3:] - v_ref, axis=1))) * VU_KM_S * 1e3
-        if err_km <= tol_km:
+        if err_km <= tol_km and err_m_s <= tol_m_s:
             break
         spacing_s = h / 2.0
     else:
         raise ConvergenceError(
-            f"could not fit the ephemeris of {body} ({source}) to {tol_km} km: the error is "
-            f"still {err_km:.3g} km at a node spacing of {h / DAY_S:.3g} days; the source may be "
-            "discontinuous inside the window."
+            f"could not fit the ephemeris of {body} ({source}) to {tol_km} km and {tol_m_s} m/s: "
+            f"the error is still {err_km:.3g} km, {err_m_s:.3g} m/s at a node spacing of "
+            f"{h / DAY_S:.3g} days; the source may be discontinuous inside the window."
         )
     fit = EphemerisFit(
         body=body,
@@ -165,7 +200,7 @@ def fit_state(
         degree=DEGREE,
         max_error_km=err_km,
         max_error_m_s=err_m_s,
-        n_check=n,
+        n_check=len(check),
         build_time_s=time.perf_counter() - started,
         refinements=refinement,
     )

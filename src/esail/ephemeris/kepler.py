@@ -135,40 +135,22 @@ def _halley_step(ops, ecc_anomaly, m_reduced, e):
     return ecc_anomaly - 2.0 * f * f1 / (2.0 * f1 * f1 - f * f2)
 
 
-_STEP_TOL = 1e-14  # rad: a few ulps of pi; Halley is cubic, so this is full convergence
 _MAX_ITER = 60
-
-
-def solve_kepler(mean_anomaly, e: float) -> np.ndarray:
-    """Eccentric anomaly E (rad) solving ``M = E - e sin E`` for elliptic e in [0, 1).
-
-    Vectorised over ``mean_anomaly`` (rad, any range; E is returned on the same revolution).
-    Halley iteration from Danby's starter: 5 iterations reach machine precision at e = 0.99.
-    """
-    if not 0.0 <= e < 1.0:
-        raise InputError(f"e={e!r} must be in [0, 1) for the elliptic Kepler solver.")
-    m = np.asarray(mean_anomaly, dtype=float)
-    m_red, turns = _reduce_anomaly(_NP, m)
-    ecc = _starter(_NP, m_red, e)
-    for _ in range(_MAX_ITER):
-        new = _halley_step(_NP, ecc, m_red, e)
-        step = np.max(np.abs(new - ecc), initial=0.0)
-        ecc = new
-        if step <= _STEP_TOL:
-            return ecc + turns
-    raise ConvergenceError(f"Kepler's equation did not converge for e={e!r} in {_MAX_ITER} steps.")
+_RESIDUAL_TOL = 1e-12  # rad; |E - e sin E - M| after convergence is a few 1e-16
 
 
 @lru_cache(maxsize=256)
 def halley_iterations(e: float) -> int:
     """Fixed Halley iteration count that solves Kepler's equation to machine precision for ``e``.
 
-    CasADi expressions cannot loop until convergence, so the count is found here by running the
-    same iteration on a dense grid of M (including points near the e -> 1 trouble spot M = 0),
-    stopping once the largest step is below 1e-6 rad (the next cubic step is then below 1e-16),
-    and adding one iteration of margin.
+    The NumPy and CasADi solvers both run exactly this many steps: CasADi expressions cannot
+    loop until convergence, and a step-size test is unreliable for e -> 1, where rounding
+    noise in E - e sin E - M is divided by the tiny 1 - e cos E near periapsis. The count is
+    found by iterating on a dense grid of M (the iteration is odd in M; points crowd towards
+    M = 0, the hard spot as e -> 1) until the largest step is below 1e-6 rad, after which one
+    cubic step reaches machine precision; one more step is added as margin.
     """
-    grid = np.concatenate([np.linspace(-math.pi, math.pi, 4001), np.geomspace(1e-9, 1e-1, 200)])
+    grid = np.concatenate([np.linspace(0.0, math.pi, 2001), np.geomspace(1e-12, 1e-1, 400)])
     ecc = _starter(_NP, grid, e)
     for count in range(1, _MAX_ITER + 1):
         new = _halley_step(_NP, ecc, grid, e)
@@ -177,6 +159,27 @@ def halley_iterations(e: float) -> int:
         if step < 1e-6:
             return count + 2
     raise ConvergenceError(f"Kepler's equation did not converge for e={e!r} in {_MAX_ITER} steps.")
+
+
+def solve_kepler(mean_anomaly, e: float) -> np.ndarray:
+    """Eccentric anomaly E (rad) solving ``M = E - e sin E`` for elliptic e in [0, 1).
+
+    Vectorised over ``mean_anomaly`` (rad, any range; E is returned on the same revolution).
+    Halley iteration from Danby's starter, ``halley_iterations(e)`` steps (7 at e = 0.99).
+    """
+    if not 0.0 <= e < 1.0:
+        raise InputError(f"e={e!r} must be in [0, 1) for the elliptic Kepler solver.")
+    m = np.asarray(mean_anomaly, dtype=float)
+    m_red, turns = _reduce_anomaly(_NP, m)
+    ecc = _starter(_NP, m_red, e)
+    for _ in range(halley_iterations(float(e))):
+        ecc = _halley_step(_NP, ecc, m_red, e)
+    residual = np.max(np.abs(ecc - e * np.sin(ecc) - m_red), initial=0.0)
+    if not residual <= _RESIDUAL_TOL:  # also catches NaN
+        raise ConvergenceError(
+            f"Kepler's equation left a residual of {residual:.3g} rad for e={e!r}."
+        )
+    return ecc + turns
 
 
 def casadi_solve_kepler(mean_anomaly, e: float, iterations: int | None = None):
@@ -276,9 +279,10 @@ class KeplerEphemeris:
     """A body on a fixed two-body heliocentric orbit (ECLIPJ2000, canonical units).
 
     ``elements`` are osculating at ``epoch_et`` (TDB s past J2000). ``source`` is the short
-    provenance shown to users; ``source_url`` and ``solution`` (e.g. ``"JPL 240"``) keep where the
-    elements came from, ``provenance`` any further notes (the catalogue's cross-checks). Two-body propagation ignores planetary perturbations: fine for
-    preliminary design over about a decade, wrong across close planetary encounters.
+    provenance shown to users; ``source_url`` and ``solution`` (e.g. ``"JPL 240"``) keep where
+    the elements came from, ``provenance`` any further notes (the catalogue's cross-checks).
+    Two-body propagation ignores planetary perturbations: fine for preliminary design over
+    about a decade, wrong across close planetary encounters.
     """
 
     span = (-math.inf, math.inf)
@@ -299,7 +303,7 @@ class KeplerEphemeris:
         if not isinstance(elements, OrbitalElements):
             raise InputError(
                 f"elements={elements!r} must be an OrbitalElements; build one with "
-                "OrbitalElements(a_au=..., e=..., i_deg=..., raan_deg=..., argp_deg=..., M_deg=...)."
+                "OrbitalElements(a_au=, e=, i_deg=, raan_deg=, argp_deg=, M_deg=)."
             )
         epoch = _real("epoch_et", epoch_et, "give the epoch in TDB seconds past J2000.")
         self.name = str(name)

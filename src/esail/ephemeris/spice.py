@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import EphemerisRangeError, InputError, UnknownBodyError
 from ..units import AU_KM, DAY_S, VU_KM_S
 from .base import as_epochs, check_in_span, shape_state
-from .fit import TOL_KM, EphemerisFit, fit_state, spacing_days
+from .fit import TOL_KM, TOL_M_S, EphemerisFit, fit_state, spacing_days
 
 SUN = 10
 FRAME = "ECLIPJ2000"
@@ -66,7 +66,9 @@ def load_kernel(path: str | Path) -> KernelInfo:
     if resolved in _REGISTRY:
         return _REGISTRY[resolved]
     if not resolved.is_file():
-        raise InputError(f"kernel={str(path)!r} does not exist; give the path of an SPK (.bsp) file.")
+        raise InputError(
+            f"kernel={str(path)!r} does not exist; give the path of an SPK (.bsp) file."
+        )
     try:
         objects = tuple(int(i) for i in spice.spkobj(str(resolved)))
         coverage = {}
@@ -184,9 +186,11 @@ class SpiceEphemeris:
         terms = [(elements.period_days, elements.a_au * AU_KM, min(elements.e, 0.99))]
         return min(spacing_days(terms), 0.1 * elements.period_days)
 
-    def fit(self, et_start: float, et_end: float, *, tol_km: float = TOL_KM) -> EphemerisFit:
+    def fit(
+        self, et_start: float, et_end: float, *, tol_km: float = TOL_KM, tol_m_s: float = TOL_M_S
+    ) -> EphemerisFit:
         """Cached quintic-spline fit on ``[et_start, et_end]`` (see :mod:`esail.ephemeris.fit`)."""
-        return _fit(self, float(et_start), float(et_end), float(tol_km))
+        return _fit(self, float(et_start), float(et_end), float(tol_km), float(tol_m_s))
 
     def casadi_state(self, et_start: float, et_end: float):
         """``casadi.Function`` ``et -> [r (AU); v (AU/TU)]`` fitted to the kernel on the window;
@@ -204,7 +208,9 @@ class SpiceEphemeris:
 
 
 @lru_cache(maxsize=64)
-def _fit(body: SpiceEphemeris, et_start: float, et_end: float, tol_km: float) -> EphemerisFit:
+def _fit(
+    body: SpiceEphemeris, et_start: float, et_end: float, tol_km: float, tol_m_s: float
+) -> EphemerisFit:
     from .base import check_window
 
     check_window(et_start, et_end, body.span, body.name, body.source)
@@ -217,6 +223,7 @@ def _fit(body: SpiceEphemeris, et_start: float, et_end: float, tol_km: float) ->
         et_end,
         body.fit_spacing_days(et_start),
         tol_km=tol_km,
+        tol_m_s=tol_m_s,
     )
 
 

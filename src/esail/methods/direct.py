@@ -86,7 +86,7 @@ class Direct:
             if i == 0 and sol.converged:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
                 # needs many times the iterations of the natural one is a far worse optimum.
-                budget = min(self.max_iter, max(150, 4 * sol.iterations))
+                budget = min(self.max_iter, max(60, 2 * sol.iterations))
             tried.append({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS,
                           "converged": sol.converged, "tf_days": sol.tf_days,
                           "verified": sol.verified, "iterations": sol.iterations,

@@ -146,7 +146,7 @@ class SailModel(ABC):
     def project(self, a_rtn, r) -> np.ndarray:
         """The nearest attainable RTN acceleration to a_rtn at distance r (AU)."""
         s, x, y, perp = self._split(a_rtn, r)
-        if self._contains_unit(x, y, 0.0):
+        if self._contains_unit(x, y, 1e-12):
             return np.asarray(a_rtn, dtype=float).copy()
         px, py = self._project_unit(x, y)
         direction = perp / y if y > 0 else np.array([1.0, 0.0])
@@ -155,7 +155,7 @@ class SailModel(ABC):
     def distance(self, a_rtn, r) -> float:
         """Distance from a_rtn to the attainable set, as a fraction of the local scale."""
         s, x, y, _ = self._split(a_rtn, r)
-        if self._contains_unit(x, y, 0.0):
+        if self._contains_unit(x, y, 1e-12):
             return 0.0
         px, py = self._project_unit(x, y)
         return float(math.hypot(x - px, y - py))

@@ -1,0 +1,109 @@
+"""The direct method: convergence, verification, and independence of the discretisation."""
+
+import math
+
+import numpy as np
+import pytest
+
+import esail
+from esail.ephemeris.kepler import OrbitalElements, elements_to_state
+from esail.problem import PointToPoint, Rendezvous
+from esail.sail import ESail
+from esail.units import TU_DAYS
+from esail.verify import propagate_segments
+
+
+@pytest.fixture(scope="module")
+def earth_mars():
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    return esail.solve(problem, esail.Direct())
+
+
+def test_earth_mars_converges_and_verifies(earth_mars):
+    sol = earth_mars
+    assert sol.converged, sol.solver_status
+    v = sol.verification
+    assert v["position_miss_km"] <= 100.0
+    assert v["velocity_miss_m_s"] <= 0.01
+    assert v["max_control_violation"] <= 1e-6
+    assert sol.verified
+    # The study's Earth -> Mars optimum was 476 d for an unstated launch date; ours for
+    # 2029-02-01 must be of that order (a few hundred days), not a multi-revolution artefact.
+    assert 350.0 < sol.tf_days < 700.0
+
+
+def test_solution_json_round_trip(earth_mars, tmp_path):
+    paths = earth_mars.write(tmp_path)
+    back = esail.Solution.from_json(paths["solution"])
+    assert back.tf_days == pytest.approx(earth_mars.tf_days, abs=1e-9)
+    np.testing.assert_allclose(back.x_nodes, earth_mars.x_nodes)
+    assert back.problem.to_dict() == earth_mars.problem.to_dict()
+    header = (tmp_path / "trajectory.csv").read_text().splitlines()[0]
+    assert header.startswith("t_days,x_km,y_km,z_km,vx_km_s")
+    # Re-verifying the re-read solution gives the same figures.
+    again = back.verify()
+    assert again["position_miss_km"] == pytest.approx(earth_mars.verification["position_miss_km"], abs=0.01)
+
+
+def test_coarse_and_fine_meshes_agree(earth_mars):
+    revs = earth_mars.info["revs"]
+    coarse = esail.solve(earth_mars.problem, esail.Direct(segments=24, revs=revs))
+    fine = esail.solve(earth_mars.problem, esail.Direct(segments=60, revs=revs))
+    assert coarse.converged and fine.converged
+    assert coarse.tf_days == pytest.approx(fine.tf_days, rel=5e-3)
+
+
+def _coast_problem(tf_days=None):
+    el = dict(a_au=1.3, e=0.2, i_deg=5.0, raan_deg=20.0, argp_deg=60.0, M_deg=10.0)
+    r0, v0 = elements_to_state(OrbitalElements(**el))
+    T = 250.0 / TU_DAYS
+    n = el["a_au"] ** -1.5
+    rf, vf = elements_to_state(OrbitalElements(**{**el, "M_deg": el["M_deg"] + math.degrees(n * T)}))
+    return PointToPoint(r0=r0, v0=v0, rf=rf, vf=vf, sail=ESail(1.0), tf_days=tf_days), T
+
+
+def test_pure_coast_with_its_own_flight_time_is_feasible_and_verifies():
+    problem, T = _coast_problem(tf_days=250.0)
+    sol = esail.solve(problem, esail.Direct(segments=30))
+    assert sol.converged, sol.solver_status
+    assert sol.tf == pytest.approx(T, rel=1e-12)
+    assert sol.verified, sol.verification
+
+
+def test_free_flight_time_beats_the_coast():
+    problem, T = _coast_problem()
+    sol = esail.solve(problem, esail.Direct(segments=30))
+    assert sol.converged and sol.verified
+    assert sol.tf <= T * (1 + 1e-6)
+
+
+def test_sail_off_conserves_energy_and_angular_momentum():
+    sail = ESail(1.0)
+    r0, v0 = elements_to_state(OrbitalElements(a_au=2.0, e=0.6, i_deg=17.0, raan_deg=5.0, argp_deg=10.0, M_deg=0.0))
+    t = np.linspace(0.0, 60.0, 13)  # about 8 orbits
+    n = len(t) - 1
+    out = propagate_segments(sail, np.concatenate([r0, v0]), t, np.zeros(n), np.zeros(n), np.zeros(n))
+    from esail.dynamics import angular_momentum, energy
+
+    e0, h0 = energy(r0, v0), angular_momentum(r0, v0)
+    for x in out:
+        assert energy(x[:3], x[3:]) == pytest.approx(e0, rel=1e-10)
+        np.testing.assert_allclose(angular_momentum(x[:3], x[3:]), h0, rtol=0, atol=1e-10)
+
+
+def test_bad_method_settings_are_named():
+    with pytest.raises(esail.InputError, match="segments"):
+        esail.Direct(segments=2)
+    with pytest.raises(esail.InputError, match="revs"):
+        esail.Direct(revs=-1)
+
+
+def test_bad_problems_are_named():
+    with pytest.raises(esail.InputError, match="both"):
+        Rendezvous("earth", depart="2029-02-01")
+    with pytest.raises(esail.InputError, match="max_days"):
+        Rendezvous("mars", depart="2029-02-01", max_days=-5)
+    with pytest.raises(esail.InputError, match="ephemeris"):
+        Rendezvous("mars", depart="2050-01-01", max_days=3000)
+    with pytest.raises(esail.EphemerisRangeError, match="1899"):
+        Rendezvous("mars", depart="2060-01-01")
