@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from esail.errors import InputError
@@ -74,6 +74,10 @@ def test_projection_is_idempotent_and_lands_in_the_set(v, r):
         assert np.linalg.norm(p - a) <= best + 1e-9 * float(model.scale(r))
 
 
+@settings(max_examples=1000)
+@example(1.0, 1e-8, 0.0, 1.0)
+@example(1.0, 0.0, 0.0, 1.0)
+@example(0.0, 0.3, 0.3, 1.0)
 @given(kappas, pitches, clocks, radii)
 def test_controls_round_trip_through_the_acceleration(kappa, pitch, clock, r):
     a = ESAIL.accel_from_angles(kappa, pitch, clock, r)

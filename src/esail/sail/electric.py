@@ -119,12 +119,13 @@ class ESail(SailModel):
         if size < 1e-14:
             return 0.0, 0.0, 0.0
         u = a / size
-        reach = _far_radius(math.acos(min(max(u[0], -1.0), 1.0)))
+        reach = _far_radius(math.atan2(math.hypot(u[1], u[2]), u[0]))
         if self.throttle == "on":
             reach = size  # already on the circle: kappa = 1
         kappa = min(size / reach, 1.0)
         d = (reach * u - np.array([0.75, 0.0, 0.0])) * 4.0
-        pitch = 0.5 * math.acos(min(max(d[0], -1.0), 1.0))
+        # atan2, not acos: acos loses half the digits near zero pitch.
+        pitch = 0.5 * math.atan2(math.hypot(d[1], d[2]), d[0])
         clock = math.atan2(d[2], d[1]) if math.hypot(d[1], d[2]) > 1e-14 else 0.0
         return kappa, pitch, clock
 

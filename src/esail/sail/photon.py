@@ -90,7 +90,7 @@ class PhotonSail(SailModel):
         if size < 1e-14:
             return 0.0, 0.0, 0.0
         u = a / size
-        pitch = math.acos(min(max(u[0], -1.0), 1.0))
+        pitch = math.atan2(math.hypot(u[1], u[2]), u[0])
         kappa = 1.0 if self.throttle == "on" else min(size / max(math.cos(pitch) ** 2, 1e-300), 1.0)
         clock = math.atan2(u[2], u[1]) if math.hypot(u[1], u[2]) > 1e-14 else 0.0
         return kappa, pitch, clock
