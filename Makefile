@@ -15,6 +15,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 run: $(STAMP)
+	mkdir -p results
 	$(BIN)/esail transfer earth mars --depart 2029-02-01 --ac 1 --out results/earth-mars
 
 test: $(STAMP)

@@ -119,3 +119,19 @@ def test_transfer_writes_files_and_never_overwrites_a_good_result(tmp_path):
     assert paths["solution"].endswith("solution.failed.json")
     assert (out / "solution.json").read_text() == good
     assert json.loads((out / "solution.failed.json").read_text())["converged"] is False
+
+
+def test_user_elements_file_for_state_and_transfer_validation(tmp_path):
+    f = tmp_path / "rock.toml"
+    f.write_text('name = "Rock"\na_au = 1.4\ne = 0.1\ni_deg = 3.0\nraan_deg = 10.0\n'
+                 'argp_deg = 20.0\nM_deg = 30.0\nepoch = "2030-01-01"\n')
+    res = run("state", "rock", "2030-06-01", "--elements", str(f), "--json")
+    assert res.exit_code == 0, res.output
+    assert json.loads(res.output)["body"] == "Rock"
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "Bad"\na_au = 1.4\ne = 1.5\ni_deg = 3.0\nraan_deg = 10.0\n'
+                   'argp_deg = 20.0\nM_deg = 30.0\nepoch = "2030-01-01"\n')
+    res = run("state", "bad", "2030-06-01", "--elements", str(bad))
+    assert res.exit_code == 2 and "e" in res.output
+    res = run("transfer", "earth", "rock", "--depart", "2030-01-01", "--elements", str(bad))
+    assert res.exit_code == 2

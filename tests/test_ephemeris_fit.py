@@ -68,6 +68,21 @@ def test_fit_derivatives(name, sym):
         assert np.max(np.abs(j[3:] * TU_S - acc_fd)) < 0.1 * ONE_UM_S2_CANONICAL
 
 
+@pytest.mark.parametrize("name", ["Earth", "Mars"])
+def test_reported_error_is_that_of_the_returned_function(name):
+    body = get_body(name)
+    f = body.casadi_state(START, END)
+    fit = f.fit
+    h = fit.spacing_days * 86400.0
+    check = np.concatenate([[START], START + h * (np.arange(fit.n_check - 2) + 0.5), [END]])
+    out = np.asarray(f.map(len(check))(check.reshape(1, -1))).T
+    r, v = body.state(check)
+    err_km = np.max(np.linalg.norm(out[:, :3] - r, axis=1)) * AU_KM
+    err_m_s = np.max(np.linalg.norm(out[:, 3:] - v, axis=1)) * VU_KM_S * 1e3
+    assert err_km == pytest.approx(fit.max_error_km, rel=1e-9)
+    assert err_m_s == pytest.approx(fit.max_error_m_s, rel=1e-9)
+
+
 def test_fit_is_cached():
     body = get_body("Mars")
     assert body.casadi_state(START, END) is body.casadi_state(START, END)

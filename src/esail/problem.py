@@ -50,7 +50,8 @@ class Rendezvous:
     ``depart``: an epoch string (TDB unless suffixed UTC) or TDB seconds past J2000.
     ``max_days``: upper bound on the flight time in days (default 20 years, clipped so the
     latest arrival stays inside the ephemeris span). ``kernel``: optional SPICE SPK file
-    holding the target.
+    holding the target. ``elements``: optional TOML/JSON orbital-elements file defining the
+    target (then ``target`` is only a label).
     """
 
     target: str
@@ -59,6 +60,7 @@ class Rendezvous:
     departure: str = "earth"
     max_days: float | None = None
     kernel: str | None = None
+    elements: str | None = None
 
     kind = "rendezvous"
 
@@ -70,7 +72,12 @@ class Rendezvous:
         _check_max_days(self.max_days)
         self.et0 = self.depart if isinstance(self.depart, float) else parse_epoch(self.depart, name="depart (--depart)")
         self.dep_body = get_body(self.departure)
-        self.tgt_body = get_body(self.target, kernel=self.kernel)
+        if self.elements is not None:
+            from .ephemeris import load_elements_file
+
+            self.tgt_body = load_elements_file(self.elements)
+        else:
+            self.tgt_body = get_body(self.target, kernel=self.kernel)
         if self.dep_body.name == self.tgt_body.name:
             raise InputError(
                 f"departure and target are both {self.dep_body.name!r}: choose two different bodies."
@@ -133,6 +140,7 @@ class Rendezvous:
             "depart_et": self.et0,
             "max_days": self.max_days,
             "kernel": self.kernel,
+            "elements": self.elements,
             **self.sail.to_dict(),
         }
 
@@ -241,6 +249,7 @@ def problem_from_dict(data: dict):
             departure=data.get("departure", "earth"),
             max_days=data.get("max_days"),
             kernel=data.get("kernel"),
+            elements=data.get("elements"),
         )
     if kind == "point_to_point":
         missing = [k for k in ("r0", "v0", "rf", "vf") if k not in data]

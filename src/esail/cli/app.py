@@ -65,6 +65,7 @@ def state(
     body: str = typer.Argument(..., help="Body name or number, e.g. mars, didymos, 65803."),
     date: str = typer.Argument(..., help="Epoch: YYYY-MM-DD[THH:MM:SS] (TDB; append ' UTC' for UTC) or JD2461802.5."),
     kernel: Optional[str] = typer.Option(None, "--kernel", help="A SPICE SPK kernel (.bsp) holding BODY."),
+    elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining BODY (docs/ephemerides.md)."),
     json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
 ):
     """Heliocentric position (km) and velocity (km/s) of BODY at DATE, ecliptic J2000."""
@@ -75,7 +76,12 @@ def state(
     from ..units import AU_KM, VU_KM_S
 
     et = parse_epoch(date, name="DATE")
-    eph = get_body(body, kernel=kernel)
+    if elements is not None:
+        from ..ephemeris import load_elements_file
+
+        eph = load_elements_file(elements)
+    else:
+        eph = get_body(body, kernel=kernel)
     r, v = eph.state(et)
     r_km, v_km_s = np.asarray(r) * AU_KM, np.asarray(v) * VU_KM_S
     out = {
@@ -163,6 +169,7 @@ def transfer(
     revs: Optional[int] = typer.Option(None, "--revs", help="Force the number of whole revolutions (default: search)."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days (default 7300, clipped to the ephemeris)."),
     kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
+    elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining the target."),
     problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON point-to-point problem file (canonical states)."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for solution.json and trajectory.csv."),
     json_out: bool = typer.Option(False, "--json", help="Print the solution summary as JSON."),
@@ -191,7 +198,7 @@ def transfer(
             raise InputError("--depart DATE is required for a rendezvous (e.g. --depart 2029-02-01).")
         sail_model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
         problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
-                             max_days=max_days, kernel=kernel)
+                             max_days=max_days, kernel=kernel, elements=elements)
     solver = Direct(segments=segments, revs=revs, verbose=verbose)
     if out is not None:
         from pathlib import Path

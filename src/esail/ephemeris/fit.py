@@ -17,7 +17,7 @@ Why a quintic B-spline of position, with velocity as its exact derivative:
   the error is then *measured* at every midpoint between nodes (where it peaks) and the
   spacing halved until it meets the tolerance.
 * Beyond its outermost nodes the spline continues as its second-order Taylor expansion (see
-  ``_state_function``), so an optimiser stepping seconds past the window never meets the
+  ``_state_functions``), so an optimiser stepping seconds past the window never meets the
   B-spline's zero outside its support.
 """
 
@@ -107,13 +107,16 @@ class EphemerisFit:
     refinements: int
 
 
-def _state_function(ca, name: str, spline, a: float, h: float, lo: float, hi: float):
+def _state_functions(ca, name: str, spline, a: float, h: float, lo: float, hi: float):
     """``et -> [r; v]`` from the position spline in node units ``u = (et - a) / h``.
 
-    CasADi's B-spline is zero outside its nodes. When the window ends at the kernel's end there
-    are no padding nodes, and IPOPT's bound relaxation (~1e-8 relative) can step a few seconds
-    past it; so beyond the nodes the spline is continued by its second-order Taylor expansion
-    at the end node, which is C^2 there and exact to far below a metre for such steps.
+    Returns (the state function, a lean twin valid inside the nodes only). CasADi's B-spline is
+    zero outside its nodes. When the window ends at the kernel's end there are no padding
+    nodes, and IPOPT's bound relaxation (~1e-8 relative) can step a few seconds past it; so
+    beyond the nodes the spline is continued by its second-order Taylor expansion at the end
+    node, which is C^2 there and exact to far below a metre for such steps. Inside the nodes
+    the extension terms are multiplied by an exact zero, so both functions give the same
+    numbers there; the twin, three times cheaper, is what the accuracy check evaluates.
     """
     w = ca.SX.sym("w")
     value = spline(w)
@@ -126,7 +129,10 @@ def _state_function(ca, name: str, spline, a: float, h: float, lo: float, hi: fl
     r0, r1, r2 = taylor(inside)
     r = r0 + beyond * (r1 + 0.5 * beyond * r2)
     v = ca.jacobian(r, et) * TU_S  # AU/s -> AU/TU
-    return ca.Function(name, [et], [ca.vertcat(r, v)], ["et"], ["state"])
+    state = ca.Function(name, [et], [ca.vertcat(r, v)], ["et"], ["state"])
+    r_in = spline(u)
+    lean = ca.Function(f"{name}_lean", [et], [ca.vertcat(r_in, ca.jacobian(r_in, et) * TU_S)])
+    return state, lean
 
 
 def fit_state(
@@ -173,10 +179,12 @@ def fit_state(
             # csparse solves the banded collocation system about 4x faster than the default
             {"degree": [DEGREE], "linear_solver": "csparse"},
         )
-        function = _state_function(ca, function_name(body), spline, a, h, nodes[0], nodes[-1])
+        function, lean = _state_functions(
+            ca, function_name(body), spline, a, h, nodes[0], nodes[-1]
+        )
 
         check = np.concatenate([[a], a + h * (np.arange(n) + 0.5), [b]])
-        fitted = np.asarray(function.map(len(check))(check.reshape(1, -1))).T
+        fitted = np.asarray(lean.map(len(check))(check.reshape(1, -1))).T
         r_ref, v_ref = state(check)
         err_km = float(np.max(np.linalg.norm(fitted[:, :3] - r_ref, axis=1))) * AU_KM
         err_m_s = float(np.max(np.linalg.norm(fitted[:, 3:] - v_ref, axis=1))) * VU_KM_S * 1e3
