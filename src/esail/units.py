@@ -40,41 +40,48 @@ MU = 1.0
 """The Sun's gravitational parameter in canonical units."""
 
 
+def _scaled(value, factor: float):
+    """value * factor, keeping Python floats as floats and arrays as float arrays."""
+    if np.ndim(value):
+        return np.asarray(value, dtype=float) * factor
+    return float(value) * factor
+
+
 def days_to_tu(days):
     """Convert a duration in days to canonical time units."""
-    return np.asarray(days, dtype=float) / TU_DAYS if np.ndim(days) else float(days) / TU_DAYS
+    return _scaled(days, 1.0 / TU_DAYS)
 
 
 def tu_to_days(tu):
     """Convert a duration in canonical time units to days."""
-    return np.asarray(tu, dtype=float) * TU_DAYS if np.ndim(tu) else float(tu) * TU_DAYS
+    return _scaled(tu, TU_DAYS)
 
 
 def km_to_au(km):
     """Convert km to AU."""
-    return np.asarray(km, dtype=float) / AU_KM if np.ndim(km) else float(km) / AU_KM
+    return _scaled(km, 1.0 / AU_KM)
 
 
 def au_to_km(au):
     """Convert AU to km."""
-    return np.asarray(au, dtype=float) * AU_KM if np.ndim(au) else float(au) * AU_KM
+    return _scaled(au, AU_KM)
 
 
 def km_s_to_vu(km_s):
     """Convert km/s to canonical velocity units (AU/TU)."""
-    return np.asarray(km_s, dtype=float) / VU_KM_S if np.ndim(km_s) else float(km_s) / VU_KM_S
+    return _scaled(km_s, 1.0 / VU_KM_S)
 
 
 def vu_to_km_s(vu):
     """Convert canonical velocity units (AU/TU) to km/s."""
-    return np.asarray(vu, dtype=float) * VU_KM_S if np.ndim(vu) else float(vu) * VU_KM_S
+    return _scaled(vu, VU_KM_S)
 
 
 def mm_s2_to_acc(mm_s2):
     """Convert an acceleration in mm/s^2 to canonical units (AU/TU^2)."""
-    return np.asarray(mm_s2, dtype=float) / ACC_MM_S2 if np.ndim(mm_s2) else float(mm_s2) / ACC_MM_S2
+    return _scaled(mm_s2, 1.0 / ACC_MM_S2)
 
 
 def acc_to_mm_s2(acc):
     """Convert a canonical acceleration (AU/TU^2) to mm/s^2."""
-    return np.asarray(acc, dtype=float) * ACC_MM_S2 if np.ndim(acc) else float(acc) * ACC_MM_S2
+    return _scaled(acc, ACC_MM_S2)
