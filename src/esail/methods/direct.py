@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConvergenceError, InputError
+from ..errors import InputError
 from ..solution import Solution
 from ..units import TU_DAYS
 from . import guess as guesses
@@ -142,8 +142,6 @@ class Direct:
         res = solver(x0=w0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
         solve_s = time.perf_counter() - t_solve
         stats = solver.stats()
-        if self.verbose:
-            print({k: v for k, v in stats.items() if k.startswith("t_wall")})
         w = np.asarray(res["x"]).ravel()
         n_pts = nlp["n_pts"]
         W = w[: NX * n_pts].reshape((n_pts, NX))
@@ -305,4 +303,4 @@ def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
     )
 
 
-__all__ = ["ConvergenceError", "Direct"]
+__all__ = ["Direct"]

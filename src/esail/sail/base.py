@@ -138,6 +138,14 @@ class SailModel(ABC):
         y = float(np.hypot(perp[0], perp[1]))
         return s, x, y, perp
 
+    def _attainable_direction(self, a_rtn, r):
+        """Project a_rtn onto the set; return (size, unit direction) at scale 1, or None for ~0."""
+        a = self.project(a_rtn, r) / self.scale(r)
+        size = float(np.linalg.norm(a))
+        if size < 1e-14:
+            return None
+        return size, a / size
+
     def contains(self, a_rtn, r, tol: float = 1e-9) -> bool:
         """Is the RTN acceleration a_rtn attainable at distance r (AU)? tol is relative to the scale."""
         _, x, y, _ = self._split(a_rtn, r)

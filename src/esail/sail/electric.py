@@ -114,11 +114,10 @@ class ESail(SailModel):
         return min(cands, key=lambda c: (c[0] - x) ** 2 + (c[1] - y) ** 2)
 
     def controls_from_accel(self, a_rtn, r):
-        a = self.project(a_rtn, r) / self.scale(r)
-        size = float(np.linalg.norm(a))
-        if size < 1e-14:
+        found = self._attainable_direction(a_rtn, r)
+        if found is None:
             return 0.0, 0.0, 0.0
-        u = a / size
+        size, u = found
         reach = _far_radius(math.atan2(math.hypot(u[1], u[2]), u[0]))
         if self.throttle == "on":
             reach = size  # already on the circle: kappa = 1

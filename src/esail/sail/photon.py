@@ -85,11 +85,10 @@ class PhotonSail(SailModel):
         return min(cands, key=lambda c: (c[0] - x) ** 2 + (c[1] - y) ** 2)
 
     def controls_from_accel(self, a_rtn, r):
-        a = self.project(a_rtn, r) / self.scale(r)
-        size = float(np.linalg.norm(a))
-        if size < 1e-14:
+        found = self._attainable_direction(a_rtn, r)
+        if found is None:
             return 0.0, 0.0, 0.0
-        u = a / size
+        size, u = found
         pitch = math.atan2(math.hypot(u[1], u[2]), u[0])
         kappa = 1.0 if self.throttle == "on" else min(size / max(math.cos(pitch) ** 2, 1e-300), 1.0)
         clock = math.atan2(u[2], u[1]) if math.hypot(u[1], u[2]) > 1e-14 else 0.0
