@@ -1,12 +1,12 @@
-"""Direct transcription: multiple shooting on a Sundman-regularised mesh, CasADi + IPOPT.
+"""Direct transcription: Legendre-Gauss collocation on a Sundman-regularised mesh, CasADi + IPOPT.
 
 Why this transcription (see docs/direct.md for the measurements):
 
 * The independent variable is s in [0, 1] with dt/ds = c r^1.5 (c a decision variable), so
   nodes are spread by orbital angle rather than by time: a time-uniform mesh starves the fast
   inner arcs of multi-revolution spirals.
-* Each of N segments is integrated by ``substeps`` RK4 steps; states at the nodes [r, v, t]
-  and the defects are NLP constraints (multiple shooting keeps the problem well-conditioned).
+* Each of N segments carries ``degree`` Legendre-Gauss collocation states (order 2 * degree);
+  node states [r, v, t] and the collocation defects are NLP constraints.
 * Controls are constant per segment in the RTN frame, in the singularity-free form
   a = kappa A (3/4 r_hat + 1/4 d), |d| <= 1 (MODEL.md section 3): no trigonometry, no
   singularity at zero pitch or zero thrust.
@@ -109,11 +109,35 @@ class Direct:
         r0, v0 = problem.departure_state()
         rf, vf = problem.arrival_state(cand.T)
         shape = guesses.cubic_shape(r0, v0, rf, vf, cand.T, cand.sweep)
-        n_seg = self.segments or max(self.min_segments,
-                                     int(math.ceil(self.segments_per_rev * cand.sweep / guesses.TWO_PI)))
-        x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
-        sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+        sol = self.solve_shape(problem, shape, cand.sweep, max_iter=max_iter)
         sol.info.update({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS})
+        return sol
+
+    def solve_shape(self, problem, shape, sweep: float, max_iter=None) -> Solution:
+        """One NLP solve warm-started from any shape.
+
+        ``shape`` needs ``T`` (flight time, TU) and ``cartesian(tau) -> (r, v, a)`` with
+        tau = t / T in [0, 1] and r, v, a in canonical units (ECLIPJ2000), as
+        :class:`esail.methods.guess.CubicShape` and the Bezier shapes provide; ``sweep`` is its
+        unwrapped azimuth change (rad), which sizes the mesh.
+        """
+        n_seg = self.segments or self.segments_for(sweep)
+        x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
+        return self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+
+    def segments_for(self, sweep: float) -> int:
+        """Mesh size for an azimuth sweep (rad): ``segments_per_rev`` per revolution."""
+        return max(self.min_segments, int(math.ceil(self.segments_per_rev * sweep / guesses.TWO_PI)))
+
+    def solve_from_solution(self, problem, previous: Solution, max_iter=None) -> Solution:
+        """Continuation: warm-start from an earlier solution (e.g. a neighbouring launch date).
+
+        The previous node states and controls are interpolated onto this method's mesh in
+        the Sundman variable s; the departure and arrival are re-imposed by the NLP.
+        """
+        x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
+        sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+        sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution"})
         return sol
 
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None) -> Solution:
@@ -198,6 +222,36 @@ def _guess_from_shape(sail, shape, n_seg, degree):
         u[k, 0] = min(max(kappa, lo), hi)
         u[k, 1:] = sail.d_from_angles(pitch, clock)
     return x, u, c
+
+
+def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
+    """Mesh-point states, controls and Sundman constant interpolated from a solution.
+
+    A direct solution's nodes sit at uniform s; other solutions get s from dt/ds = c r^1.5
+    integrated along their nodes.
+    """
+    t = np.asarray(previous.t_nodes, dtype=float)
+    x = np.asarray(previous.x_nodes, dtype=float)
+    rn = np.linalg.norm(x[:, :3], axis=1)
+    dsdt = rn ** -1.5
+    s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdt[1:] + dsdt[:-1]) * np.diff(t))])
+    c = t[-1] / s[-1] if "sundman_c" not in previous.info else float(previous.info["sundman_c"])
+    s = s / s[-1]
+    n_prev = len(previous.kappa)
+    n_seg = n_seg or n_prev
+    tau_c = collocation_points(degree)
+    s_all = np.concatenate([((np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg), [1.0]])
+    xs = np.column_stack([np.interp(s_all, s, x[:, i]) for i in range(6)] + [np.interp(s_all, s, t)])
+    if previous.kappa_raw is not None and previous.d_raw is not None:
+        u_prev = np.column_stack([previous.kappa_raw, previous.d_raw])
+    else:
+        sail = previous.problem.sail
+        u_prev = np.array([[k, *sail.d_from_angles(p, q)] for k, p, q in
+                           zip(previous.kappa, previous.pitch, previous.clock)])
+    s_mid_prev = 0.5 * (s[1:] + s[:-1])
+    s_mid = (np.arange(n_seg) + 0.5) / n_seg
+    idx = np.clip(np.searchsorted(s_mid_prev, s_mid), 0, n_prev - 1)
+    return xs, u_prev[idx].copy(), c
 
 
 def _build(problem, n_seg: int, degree: int) -> dict:
