@@ -173,6 +173,10 @@ class Direct:
         U = w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4))
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
         sol.info["sundman_c"] = float(w[-1])
+        # The guess's node path (AU, TU) is kept so figures can show where the solve started.
+        x_guess_nodes = x_guess[:: self.degree + 1]
+        sol.info["initial_guess"] = {"t_tu": x_guess_nodes[:, 6].tolist(),
+                                     "r_au": x_guess_nodes[:, :3].tolist()}
         sol.info["segments"] = n_seg
         sol.verify()
         return sol
