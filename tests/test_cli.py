@@ -56,6 +56,8 @@ def test_state_json_is_de421_in_km():
     (("transfer", "earth", "mars", "--depart", "2050-01-01", "--max-days", "5000"), "ephemeris"),
     (("transfer", "earth", "mars", "--depart", "2029-02-01", "--method", "magic"), "method"),
     (("transfer", "--problem", "/nonexistent/problem.json"), "no such file"),
+    (("transfer", "earth", "mars", "--depart-between", "2029-03-01", "2029-02-01"), "earliest"),
+    (("transfer", "earth", "mars", "--depart-between", "2029-03-01", "soon"), "depart-between"),
 ])
 def test_bad_input_exits_nonzero_with_one_line_reason(args, word):
     res = run(*args)

@@ -107,3 +107,22 @@ def test_bad_problems_are_named():
         Rendezvous("mars", depart="2050-01-01", max_days=3000)
     with pytest.raises(esail.EphemerisRangeError, match="1899"):
         Rendezvous("mars", depart="2060-01-01")
+
+
+def test_free_departure_epoch_improves_on_the_fixed_date(earth_mars):
+    """With the departure epoch free in [D - 10 d, D + 40 d] the optimum is no longer than at D.
+
+    Measured: the Earth->Mars optimum moves to 2029-03-09 (475.7 d against 503.9 d on 2029-02-01).
+    """
+    window = ("2029-01-22", "2029-03-13")
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0), depart_between=window)
+    sol = esail.Direct(candidates=1).solve(problem)
+    assert sol.verified, sol.verdict()
+    assert sol.tf_days <= earth_mars.tf_days + 1e-3
+    lo, hi = (esail.parse_epoch(e) for e in window)
+    assert lo - 1.0 <= sol.departure_et <= hi + 1.0
+    assert sol.departure_et == pytest.approx(sol.info["departure_et"], abs=1e-6)
+    # The solution's problem is fixed at the optimised epoch and keeps the interval on record.
+    back = esail.Solution.from_json(sol.to_json())
+    assert back.departure_et == pytest.approx(sol.departure_et, abs=1e-3)
+    assert back.problem.depart_window == pytest.approx((lo, hi), abs=1e-3)

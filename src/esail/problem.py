@@ -52,6 +52,10 @@ class Rendezvous:
     latest arrival stays inside the ephemeris span). ``kernel``: optional SPICE SPK file
     holding the target. ``elements``: optional TOML/JSON orbital-elements file defining the
     target (then ``target`` is only a label).
+    ``depart_between``: optional (earliest, latest) departure epochs; the departure epoch
+    becomes a decision variable in that interval, with ``depart`` as its first guess.
+    The solution's problem is then this problem fixed at the optimised epoch
+    (:meth:`at_departure`), which keeps the interval for the record.
     """
 
     target: str
@@ -61,6 +65,7 @@ class Rendezvous:
     max_days: float | None = None
     kernel: str | None = None
     elements: str | None = None
+    depart_between: tuple | None = None
 
     kind = "rendezvous"
 
@@ -71,6 +76,19 @@ class Rendezvous:
             raise InputError(f"sail={self.sail!r}: pass a sail model such as esail.sail.ESail(1.0).")
         _check_max_days(self.max_days)
         self.et0 = self.depart if isinstance(self.depart, float) else parse_epoch(self.depart, name="depart (--depart)")
+        self.window_et = None
+        if self.depart_between is not None:
+            if not (isinstance(self.depart_between, (tuple, list)) and len(self.depart_between) == 2):
+                raise InputError(f"depart_between (--depart-between) = {self.depart_between!r}: give two epochs, earliest first.")
+            lo, hi = (v if isinstance(v, float) else parse_epoch(v, name="depart_between (--depart-between)")
+                      for v in self.depart_between)
+            if not lo < hi:
+                raise InputError(
+                    f"depart_between (--depart-between): {et_to_iso(lo, seconds=False)} is not before "
+                    f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
+            if not lo <= self.et0 <= hi:
+                self.et0 = min(max(self.et0, lo), hi)
+            self.window_et = (lo, hi)
         self.dep_body = get_body(self.departure)
         if self.elements is not None:
             from .ephemeris import load_elements_file
@@ -84,19 +102,21 @@ class Rendezvous:
             )
         for body in (self.dep_body, self.tgt_body):
             start, end = body.span
-            if not (start <= self.et0 <= end):
-                from .errors import EphemerisRangeError
+            for et in (self.et0, *(self.window_et or ())):
+                if not (start <= et <= end):
+                    from .errors import EphemerisRangeError
 
-                raise EphemerisRangeError(body.name, self.et0, start, end, body.source)
+                    raise EphemerisRangeError(body.name, et, start, end, body.source)
         span_end = min(self.dep_body.span[1], self.tgt_body.span[1])
-        room_days = (span_end - self.et0) / DAY_S
+        latest = self.window_et[1] if self.window_et else self.et0
+        room_days = (span_end - latest) / DAY_S
         if self.max_days is None:
             self.max_days_used = min(DEFAULT_MAX_DAYS, room_days)
         else:
             if self.max_days > room_days:
                 raise InputError(
                     f"max_days (--max-days) = {self.max_days:g}: the latest arrival "
-                    f"{et_to_iso(self.et0 + self.max_days * DAY_S, seconds=False)} lies past the "
+                    f"{et_to_iso(latest + self.max_days * DAY_S, seconds=False)} lies past the "
                     f"end of the ephemeris ({et_to_iso(span_end, seconds=False)}); use at most "
                     f"{math.floor(room_days)} days or an earlier departure."
                 )
@@ -120,13 +140,45 @@ class Rendezvous:
     def arrival_state(self, t_tu):
         return self.tgt_body.state(self.et0 + np.asarray(t_tu) * TU_S)
 
+    @property
+    def depart_offset_bounds(self):
+        """Bounds (TU) on the departure-epoch shift from ``et0``, or None when it is fixed."""
+        if self.window_et is None:
+            return None
+        return ((self.window_et[0] - self.et0) / TU_S, (self.window_et[1] - self.et0) / TU_S)
+
+    def _span(self):
+        lo, hi = self.window_et or (self.et0, self.et0)
+        return lo, hi + self.max_days_used * DAY_S
+
     def arrival_function(self):
-        """CasADi Function: time since departure (TU) -> target state [r; v] (canonical)."""
+        """CasADi Function: time since ``et0`` (TU) -> target state [r; v] (canonical).
+
+        With a free departure epoch the argument is the departure shift plus the flight time.
+        """
         import casadi as ca
 
-        fit = self.tgt_body.casadi_state(self.et0, self.et0 + self.max_days_used * DAY_S)
+        fit = self.tgt_body.casadi_state(*self._span())
         t = ca.SX.sym("t")
         return ca.Function("arrival", [t], [fit(self.et0 + t * TU_S)])
+
+    def departure_function(self):
+        """CasADi Function: departure shift from ``et0`` (TU) -> departure state (canonical)."""
+        import casadi as ca
+
+        lo, hi = self.window_et or (self.et0 - DAY_S, self.et0 + DAY_S)
+        fit = self.dep_body.casadi_state(lo, hi)
+        t = ca.SX.sym("t")
+        return ca.Function("departure", [t], [fit(self.et0 + t * TU_S)])
+
+    def at_departure(self, et: float) -> "Rendezvous":
+        """This problem with the departure fixed at ``et`` (TDB s), the interval kept on record."""
+        fixed = Rendezvous(self.target, float(et), self.sail, self.departure, self.max_days,
+                           self.kernel, self.elements)
+        fixed.depart_window = self.window_et
+        return fixed
+
+    depart_window = None
 
     def label(self) -> str:
         return f"{self.dep_body.name} -> {self.tgt_body.name}, depart {et_to_iso(self.et0, seconds=False)}"
@@ -141,6 +193,9 @@ class Rendezvous:
             "max_days": self.max_days,
             "kernel": self.kernel,
             "elements": self.elements,
+            "depart_between_tdb": [et_to_iso(e) for e in self.window_et] if self.window_et else None,
+            # The interval a free departure was optimised over (record only; this problem is fixed).
+            "depart_window_tdb": [et_to_iso(e) for e in getattr(self, "depart_window", None) or ()] or None,
             **self.sail.to_dict(),
         }
 
@@ -163,6 +218,7 @@ class PointToPoint:
 
     kind = "point_to_point"
     et0 = 0.0
+    depart_offset_bounds = None
 
     def __post_init__(self):
         for key in ("r0", "v0", "rf", "vf"):
@@ -242,15 +298,21 @@ def problem_from_dict(data: dict):
     if kind == "rendezvous":
         et = data.pop("depart_et", None)
         depart = data.pop("depart_tdb", None) or data.pop("depart", None)
-        return Rendezvous(
+        between = data.get("depart_between_tdb") or data.get("depart_between")
+        problem = Rendezvous(
             target=data["target"],
             depart=float(et) if et is not None else depart,
+            depart_between=tuple(between) if between else None,
             sail=sail,
             departure=data.get("departure", "earth"),
             max_days=data.get("max_days"),
             kernel=data.get("kernel"),
             elements=data.get("elements"),
         )
+        window = data.get("depart_window_tdb")
+        if window:
+            problem.depart_window = tuple(parse_epoch(e, name="depart_window_tdb") for e in window)
+        return problem
     if kind == "point_to_point":
         missing = [k for k in ("r0", "v0", "rf", "vf") if k not in data]
         if missing:

@@ -6,7 +6,7 @@ States are heliocentric ecliptic J2000 (SPICE ECLIPJ2000).
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Optional, Tuple
 
 import typer
 
@@ -168,6 +168,7 @@ def transfer(
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized from the expected revolutions)."),
     revs: Optional[int] = typer.Option(None, "--revs", help="Force the number of whole revolutions (default: search)."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days (default 7300, clipped to the ephemeris)."),
+    depart_between: Optional[Tuple[str, str]] = typer.Option(None, "--depart-between", help="Free departure epoch: EARLIEST LATEST (dates as for --depart); --depart, if given, is the first guess."),
     kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
     elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining the target."),
     problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON point-to-point problem file (canonical states)."),
@@ -194,11 +195,17 @@ def transfer(
     else:
         if not (departure and target):
             raise InputError("give DEPARTURE and TARGET (e.g. 'esail transfer earth mars --depart 2029-02-01'), or --problem FILE.")
+        if depart is None and depart_between:
+            from ..epochs import parse_epoch
+
+            ends = [parse_epoch(e, name="--depart-between") for e in depart_between]
+            depart = 0.5 * (ends[0] + ends[1])
         if depart is None:
             raise InputError("--depart DATE is required for a rendezvous (e.g. --depart 2029-02-01).")
         sail_model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
         problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
-                             max_days=max_days, kernel=kernel, elements=elements)
+                             max_days=max_days, kernel=kernel, elements=elements,
+                             depart_between=tuple(depart_between) if depart_between else None)
     solver = Direct(segments=segments, revs=revs, verbose=verbose)
     if out is not None:
         from pathlib import Path

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..solution import Solution
-from ..units import TU_DAYS
+from ..units import TU_DAYS, TU_S
 from . import guess as guesses
 
 NX = 7  # r (3), v (3), t
@@ -161,6 +161,9 @@ class Direct:
 
         solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u_guess.T.ravel(order="F"), [c_guess]])
+        free_departure = problem.depart_offset_bounds is not None
+        if free_departure:
+            w0 = np.append(w0, 0.0)
         build_s = time.perf_counter() - t_build
         t_solve = time.perf_counter()
         res = solver(x0=w0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
@@ -171,8 +174,16 @@ class Direct:
         W = w[: NX * n_pts].reshape((n_pts, NX))
         X = W[:: self.degree + 1]  # the segment boundaries
         U = w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4))
+        c_opt = float(w[NX * n_pts + 4 * n_seg])
+        if free_departure:
+            # The answer is a fixed-departure problem at the optimised epoch, verified as such.
+            et_opt = problem.et0 + float(w[-1]) * TU_S
+            problem = problem.at_departure(et_opt)
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
-        sol.info["sundman_c"] = float(w[-1])
+        if free_departure:
+            sol.info["departure_et"] = et_opt
+            sol.info["departure_shift_days"] = float(w[-1]) * TU_DAYS
+        sol.info["sundman_c"] = c_opt
         # The guess's node path (AU, TU) is kept so figures can show where the solve started.
         x_guess_nodes = x_guess[:: self.degree + 1]
         sol.info["initial_guess"] = {"t_tu": x_guess_nodes[:, 6].tolist(),
@@ -311,17 +322,26 @@ def _build(problem, n_seg: int, degree: int) -> dict:
     gset = [gfun(U[:, k]) for k in range(n_seg)]
     arrival = problem.arrival_function()
     tf = W[6, n_pts - 1]
-    terminal = W[:6, n_pts - 1] - arrival(tf)
-    g = ca.vertcat(*eqs, *gset, terminal)
+    shift = problem.depart_offset_bounds
+    T0 = ca.SX.sym("t0")  # departure-epoch shift from problem.et0, TU (free departure only)
+    if shift is None:
+        terminal = [W[:6, n_pts - 1] - arrival(tf)]
+    else:
+        terminal = [W[:6, 0] - problem.departure_function()(T0), W[:6, n_pts - 1] - arrival(T0 + tf)]
+    g = ca.vertcat(*eqs, *gset, *terminal)
     n_dyn = NX * degree * n_seg + NX * n_seg
-    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), np.zeros(6)])
-    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), np.zeros(6)])
+    n_term = 6 * len(terminal)
+    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), np.zeros(n_term)])
+    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), np.zeros(n_term)])
 
     r0, v0 = problem.departure_state()
     t_lo, t_hi = problem.tf_bounds
     xlo = np.tile([-60.0] * 3 + [-5.0] * 3 + [0.0], (n_pts, 1))
     xhi = np.tile([60.0] * 3 + [5.0] * 3 + [t_hi], (n_pts, 1))
-    xlo[0] = xhi[0] = np.concatenate([r0, v0, [0.0]])
+    if shift is None:
+        xlo[0] = xhi[0] = np.concatenate([r0, v0, [0.0]])
+    else:
+        xlo[0, 6] = xhi[0, 6] = 0.0
     xlo[-1, 6] = t_lo
     if problem.tf_fixed is not None:
         xlo[-1, 6] = xhi[-1, 6] = problem.tf_fixed
@@ -331,6 +351,10 @@ def _build(problem, n_seg: int, degree: int) -> dict:
     w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
     lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
     ubx = np.concatenate([xhi.ravel(), uhi.ravel(), [1e4]])
+    if shift is not None:
+        w = ca.vertcat(w, T0)
+        lbx = np.append(lbx, shift[0])
+        ubx = np.append(ubx, shift[1])
     objective = tf if problem.tf_fixed is None else 0 * tf
     return {"nlp": {"x": w, "f": objective, "g": g}, "lbx": lbx, "ubx": ubx, "lbg": lbg,
             "ubg": ubg, "n_pts": n_pts}
