@@ -126,3 +126,28 @@ def test_free_departure_epoch_improves_on_the_fixed_date(earth_mars):
     back = esail.Solution.from_json(sol.to_json())
     assert back.departure_et == pytest.approx(sol.departure_et, abs=1e-3)
     assert back.problem.depart_window == pytest.approx((lo, hi), abs=1e-3)
+
+
+def test_a_too_coarse_mesh_is_refined_until_it_verifies():
+    """A converged solve on a mesh too coarse for the transcription error is refined, warm-started."""
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    coarse = esail.Direct(segments=8, revs=0).solve(problem)
+    assert coarse.converged and not coarse.verified  # 8 segments miss by far more than 100 km
+    refined = esail.Direct(revs=0).refine(problem, coarse)
+    assert refined.verified, refined.verification
+    assert len(refined.kappa) > 8
+    assert refined.info["mesh_refinements"][0]["segments"] == 8
+
+
+# The study's long reference transfers (MODEL.md section 8): each must converge and verify.
+# Measured flight times are in docs/direct.md; the bounds here only reject a wrong family.
+@pytest.mark.slow
+@pytest.mark.parametrize("target, depart, lo_days, hi_days", [
+    ("didymos", "2031-01-01", 700.0, 1100.0),
+    ("dionysus", "2030-01-01", 900.0, 1500.0),
+    ("jupiter", "2031-01-01", 2500.0, 4500.0),
+])
+def test_reference_transfer_converges_and_verifies(target, depart, lo_days, hi_days):
+    sol = esail.solve(Rendezvous(target, depart=depart, sail=ESail(1.0)))
+    assert sol.verified, (sol.verdict(), sol.info.get("candidates"))
+    assert lo_days < sol.tf_days < hi_days

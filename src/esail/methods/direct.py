@@ -29,6 +29,7 @@ from ..units import TU_DAYS, TU_S
 from . import guess as guesses
 
 NX = 7  # r (3), v (3), t
+MAX_SEGMENTS = 5000
 
 
 @dataclass
@@ -39,7 +40,8 @@ class Direct:
     revolutions, ``segments_per_rev`` per revolution). ``degree``: Legendre-Gauss
     collocation points per segment (order 2 * degree).
     ``revs``: force a revolution count (None: try ``candidates`` guesses and keep the best).
-    ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
+    ``refinements``: how many times a converged solution that fails verification gets a finer,
+    warm-started mesh (automatic meshes only). ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
     1e-10 AU = 15 m).
     """
 
@@ -49,6 +51,7 @@ class Direct:
     degree: int = 3
     revs: int | None = None
     candidates: int = 3
+    refinements: int = 3
     max_iter: int = 2000
     tol: float = 1e-9
     constr_tol: float = 1e-10
@@ -58,12 +61,14 @@ class Direct:
     name = "direct"
 
     def __post_init__(self):
-        if self.segments is not None and not (isinstance(self.segments, int) and 4 <= self.segments <= 5000):
+        if self.segments is not None and not (isinstance(self.segments, int) and 4 <= self.segments <= MAX_SEGMENTS):
             raise InputError(f"segments (--segments) = {self.segments!r}: use a whole number from 4 to 5000.")
         if not (isinstance(self.degree, int) and 1 <= self.degree <= 9):
             raise InputError(f"degree={self.degree!r}: use 1 to 9 collocation points per segment.")
         if self.revs is not None and not (isinstance(self.revs, int) and 0 <= self.revs <= 50):
             raise InputError(f"revs (--revs) = {self.revs!r}: use a whole number from 0 to 50.")
+        if not (isinstance(self.refinements, int) and self.refinements >= 0):
+            raise InputError(f"refinements={self.refinements!r}: use a whole number >= 0 (0 turns mesh refinement off).")
         if not (isinstance(self.candidates, int) and self.candidates >= 1):
             raise InputError(f"candidates={self.candidates!r}: try at least one initial guess.")
 
@@ -78,8 +83,8 @@ class Direct:
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]
-        best = None
         tried = []
+        sols = []
         budget = self.max_iter
         for i, cand in enumerate(cands):
             sol = self.solve_from_shape(problem, cand, max_iter=budget)
@@ -87,14 +92,61 @@ class Direct:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
                 # needs many times the iterations of the natural one is a far worse optimum.
                 budget = min(self.max_iter, max(60, 2 * sol.iterations))
-            tried.append({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS,
-                          "converged": sol.converged, "tf_days": sol.tf_days,
-                          "verified": sol.verified, "iterations": sol.iterations,
-                          "solve_time_s": sol.solve_time_s})
-            if best is None or _better(sol, best):
-                best = sol
+            tried.append(_summary(sol, revs=cand.revs, tf_guess_days=cand.T * TU_DAYS))
+            sols.append(sol)
+        best = self._refine_best(problem, sols, tried)
         best.info["candidates"] = tried
         return best
+
+    def _refine_best(self, problem, sols, tried):
+        """Keep the shortest verified flight, refining the mesh of converged ones that miss.
+
+        A converged coarse mesh may be too coarse to verify (the transcription error shows as a
+        miss); its mesh is refined from the miss until it verifies. Candidates are taken
+        shortest first and dropped once they cannot beat the best verified flight.
+        """
+        best = None
+        for sol in sorted((s for s in sols if s.converged), key=lambda s: s.tf):
+            if best is not None and sol.tf >= best.tf:
+                break
+            if not sol.verified and self.segments is None:
+                sol = self.refine(problem, sol)
+                tried.append(_summary(sol, revs=sol.info.get("revs"), refined=True))
+            if sol.verified and (best is None or sol.tf < best.tf):
+                best = sol
+        if best is None:
+            best = min(sols, key=lambda s: (0 if s.converged else 1, s.tf))
+        return best
+
+    def refine(self, problem, sol: Solution) -> Solution:
+        """Re-solve on finer meshes, warm-started, until the solution verifies or the budget ends.
+
+        The segment count grows by the factor the miss implies for an order-2*degree method
+        (at least 1.5, at most 4), up to ``refinements`` times.
+        """
+        from dataclasses import replace
+
+        from ..verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+
+        history = list(sol.info.get("mesh_refinements", []))
+        for _ in range(self.refinements):
+            v = sol.verification or {}
+            ratio = max(v.get("position_miss_km", math.inf) / POSITION_TOLERANCE_KM,
+                        v.get("velocity_miss_m_s", math.inf) / VELOCITY_TOLERANCE_M_S)
+            factor = min(4.0, max(1.5, 1.3 * ratio ** (1.0 / (2 * self.degree))))
+            n_new = int(math.ceil(len(sol.kappa) * factor))
+            if n_new > MAX_SEGMENTS:
+                break
+            history.append(_summary(sol))
+            finer = replace(self, segments=n_new).solve_from_solution(problem, sol)
+            if not finer.converged:
+                history.append(_summary(finer))
+                break
+            sol = finer
+            if sol.verified:
+                break
+        sol.info["mesh_refinements"] = history
+        return sol
 
     def _forced(self, problem, sail):
         r0, v0 = problem.departure_state()
@@ -136,11 +188,16 @@ class Direct:
         the Sundman variable s; the departure and arrival are re-imposed by the NLP.
         """
         x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
-        sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+        # A primal warm start: start IPOPT close to the guess rather than pushed inside the bounds.
+        warm = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
+                "warm_start_mult_bound_push": 1e-9}
+        sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
+                                    extra_options=warm)
         sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution"})
         return sol
 
-    def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None) -> Solution:
+    def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
+                         extra_options=None) -> Solution:
         """Solve from node states (N+1, 7), controls (N, 4) = (kappa, d) and Sundman constant."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
@@ -156,7 +213,7 @@ class Direct:
             "ipopt.mu_strategy": "adaptive",
             "ipopt.mu_oracle": "loqo",
                     }
-        opts.update({f"ipopt.{k}": v for k, v in self.ipopt_options.items()})
+        opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
         import casadi as ca
 
         solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
@@ -193,10 +250,11 @@ class Direct:
         return sol
 
 
-def _better(a: Solution, b: Solution) -> bool:
-    """Order: verified before converged before failed; then the shorter flight."""
-    rank = lambda s: (0 if s.verified else 1 if s.converged else 2, s.tf)  # noqa: E731
-    return rank(a) < rank(b)
+def _summary(sol: Solution, **extra) -> dict:
+    v = sol.verification or {}
+    return {**extra, "segments": len(sol.kappa), "converged": sol.converged, "tf_days": sol.tf_days,
+            "verified": sol.verified, "iterations": sol.iterations, "solve_time_s": sol.solve_time_s,
+            "position_miss_km": v.get("position_miss_km"), "velocity_miss_m_s": v.get("velocity_miss_m_s")}
 
 
 def _s_to_tau(shape):
@@ -242,27 +300,46 @@ def _guess_from_shape(sail, shape, n_seg, degree):
 def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
     """Mesh-point states, controls and Sundman constant interpolated from a solution.
 
-    A direct solution's nodes sit at uniform s; other solutions get s from dt/ds = c r^1.5
-    integrated along their nodes.
+    Node times are interpolated in the Sundman variable s with their known slope
+    dt/ds = c r^1.5, and states in time by cubic Hermite splines whose slopes are the
+    node velocities and accelerations, so the guess is close to dynamically consistent.
+    A direct solution's nodes sit at uniform s; other solutions get s by integrating
+    ds/dt = r^-1.5 / c along their nodes.
     """
+    from scipy.interpolate import CubicHermiteSpline
+
+    from ..dynamics import gravity, rtn_to_inertial
+
     t = np.asarray(previous.t_nodes, dtype=float)
     x = np.asarray(previous.x_nodes, dtype=float)
-    rn = np.linalg.norm(x[:, :3], axis=1)
-    dsdt = rn ** -1.5
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdt[1:] + dsdt[:-1]) * np.diff(t))])
-    c = t[-1] / s[-1] if "sundman_c" not in previous.info else float(previous.info["sundman_c"])
-    s = s / s[-1]
     n_prev = len(previous.kappa)
-    n_seg = n_seg or n_prev
-    tau_c = collocation_points(degree)
-    s_all = np.concatenate([((np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg), [1.0]])
-    xs = np.column_stack([np.interp(s_all, s, x[:, i]) for i in range(6)] + [np.interp(s_all, s, t)])
+    rn = np.linalg.norm(x[:, :3], axis=1)
+    if "sundman_c" in previous.info and previous.method.get("name") == "direct":
+        c = float(previous.info["sundman_c"])
+        s = np.linspace(0.0, 1.0, n_prev + 1)
+    else:
+        dsdt = rn ** -1.5
+        s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdt[1:] + dsdt[:-1]) * np.diff(t))])
+        c = t[-1] / s[-1]
+        s = s / s[-1]
+    sail = previous.problem.sail
     if previous.kappa_raw is not None and previous.d_raw is not None:
         u_prev = np.column_stack([previous.kappa_raw, previous.d_raw])
     else:
-        sail = previous.problem.sail
         u_prev = np.array([[k, *sail.d_from_angles(p, q)] for k, p, q in
                            zip(previous.kappa, previous.pitch, previous.clock)])
+    seg = np.minimum(np.arange(n_prev + 1), n_prev - 1)
+    acc = np.array([gravity(x[i, :3]) + rtn_to_inertial(
+        np.asarray(sail.accel_rtn(u_prev[k, 0], u_prev[k, 1:], rn[i])), x[i, :3], x[i, 3:])
+        for i, k in enumerate(seg)])
+    n_seg = n_seg or n_prev
+    tau_c = collocation_points(degree)
+    s_all = np.concatenate([((np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg), [1.0]])
+    t_all = CubicHermiteSpline(s, t, c * rn**1.5)(s_all)
+    t_all = np.clip(t_all, 0.0, t[-1])
+    r_all = CubicHermiteSpline(t, x[:, :3], x[:, 3:])(t_all)
+    v_all = CubicHermiteSpline(t, x[:, 3:], acc)(t_all)
+    xs = np.column_stack([r_all, v_all, t_all])
     s_mid_prev = 0.5 * (s[1:] + s[:-1])
     s_mid = (np.arange(n_seg) + 0.5) / n_seg
     idx = np.clip(np.searchsorted(s_mid_prev, s_mid), 0, n_prev - 1)
