@@ -1,0 +1,233 @@
+"""One self-contained HTML report of a solution: works offline, plotly.js embedded (no CDN).
+
+Contents: a summary table (problem, flight time, dates, method, solve time, verification misses
+and verdict), an interactive 3-D trajectory, the top view, and the control, state and thrust
+histories and the force bubble. Units: days, AU, km/s, mm/s^2, degrees; frame heliocentric
+ECLIPJ2000, thrust in the local RTN frame.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import numpy as np
+
+from .data import PlotData, bubble_outline, from_solution, used_accelerations
+
+THROTTLE_SCALE = [[0.0, "#b8b8b8"], [0.5, "#f4a261"], [1.0, "#c1121f"]]
+CONFIG = {"displaylogo": False, "responsive": True}
+
+_CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1.5rem auto;
+       max-width: 1100px; color: #222; padding: 0 1rem; }
+h1 { font-size: 1.4rem; margin-bottom: 0.2rem; }
+p.sub { color: #555; margin-top: 0; }
+table.summary { border-collapse: collapse; margin: 1rem 0; }
+table.summary th { text-align: left; padding: 0.25rem 1rem 0.25rem 0; color: #444; font-weight: 600; }
+table.summary td { padding: 0.25rem 0; font-variant-numeric: tabular-nums; }
+.ok { color: #1b7f3b; font-weight: 600; } .bad { color: #b00020; font-weight: 600; }
+.plot { margin: 1.2rem 0; border-top: 1px solid #ddd; padding-top: 0.6rem; }
+footer { color: #777; font-size: 0.85rem; margin-top: 2rem; }
+"""
+
+
+def _go():
+    import plotly.graph_objects as go
+
+    return go
+
+
+def _layout(fig, title: str, height: int):
+    fig.update_layout(title={"text": title, "x": 0.01}, height=height, template="plotly_white",
+                      margin={"l": 60, "r": 20, "t": 60, "b": 50},
+                      legend={"orientation": "h", "y": -0.12})
+    return fig
+
+
+def trajectory_figure(d: PlotData):
+    """Interactive 3-D transfer: Sun, orbits, bodies, transfer coloured by throttle (AU)."""
+    go = _go()
+    fig = go.Figure()
+    for orbit, name, color in ((d.departure_orbit_au, d.departure_name, "#1f77b4"),
+                               (d.target_orbit_au, d.target_name, "#c0392b")):
+        fig.add_trace(go.Scatter3d(x=orbit[:, 0], y=orbit[:, 1], z=orbit[:, 2], mode="lines",
+                                   line={"color": color, "width": 2}, name=f"{name} orbit",
+                                   hoverinfo="skip"))
+    fig.add_trace(go.Scatter3d(
+        x=d.r_au[:, 0], y=d.r_au[:, 1], z=d.r_au[:, 2], mode="lines", name="transfer",
+        # plotly.js cannot draw a legend swatch for a per-vertex coloured 3-D line (it logs
+        # "Invalid color specifier"): the colour bar names this trace instead.
+        showlegend=False,
+        line={"color": d.kappa, "colorscale": THROTTLE_SCALE, "cmin": 0, "cmax": 1, "width": 6,
+              "colorbar": {"title": {"text": "kappa"}, "len": 0.6}},
+        customdata=np.column_stack([d.t_days, d.kappa, d.dist_au]),
+        hovertemplate="t = %{customdata[0]:.1f} d<br>kappa = %{customdata[1]:.2f}"
+                      "<br>r = %{customdata[2]:.3f} AU<extra></extra>"))
+    fig.add_trace(go.Scatter3d(x=[0], y=[0], z=[0], mode="markers", name="Sun",
+                               marker={"size": 8, "color": "#f2b705"}))
+    for pos, name, color, symbol in ((d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle"),
+                                     (d.target_body_au, f"{d.target_name} at arrival", "#c0392b", "diamond")):
+        fig.add_trace(go.Scatter3d(x=[pos[0]], y=[pos[1]], z=[pos[2]], mode="markers", name=name,
+                                   marker={"size": 5, "color": color, "symbol": symbol}))
+    allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au])
+    half = 0.55 * float(np.max(np.ptp(allp[:, :2], axis=0)))
+    zr = max(float(np.max(np.abs(allp[:, 2]))) * 1.2, 0.05 * half)
+    fig.update_layout(scene={
+        "xaxis": {"title": {"text": "x [AU]"}}, "yaxis": {"title": {"text": "y [AU]"}},
+        "zaxis": {"title": {"text": "z [AU]"}, "range": [-zr, zr]},
+        "aspectmode": "manual", "aspectratio": {"x": 1, "y": 1, "z": 0.4},
+        "camera": {"eye": {"x": 0.95, "y": -1.15, "z": 0.75}}})
+    return _layout(fig, "Transfer (heliocentric ECLIPJ2000), coloured by throttle", 620)
+
+
+def top_view_figure(d: PlotData):
+    """Ecliptic-plane view with both orbits and the initial guess, when kept (AU)."""
+    go = _go()
+    fig = go.Figure()
+    for orbit, name, color in ((d.departure_orbit_au, d.departure_name, "#1f77b4"),
+                               (d.target_orbit_au, d.target_name, "#c0392b")):
+        fig.add_trace(go.Scatter(x=orbit[:, 0], y=orbit[:, 1], mode="lines", name=f"{name} orbit",
+                                 line={"color": color, "width": 1}, hoverinfo="skip"))
+    if d.guess_r_au is not None:
+        fig.add_trace(go.Scatter(x=d.guess_r_au[:, 0], y=d.guess_r_au[:, 1], mode="lines+markers",
+                                 name="initial guess", line={"color": "#7f7f7f", "dash": "dash"},
+                                 marker={"size": 3}))
+    fig.add_trace(go.Scatter(
+        x=d.r_au[:, 0], y=d.r_au[:, 1], mode="markers", name="transfer",
+        marker={"color": d.kappa, "colorscale": THROTTLE_SCALE, "cmin": 0, "cmax": 1, "size": 4,
+                "colorbar": {"title": {"text": "kappa"}, "len": 0.6}},
+        customdata=np.column_stack([d.t_days, d.kappa]),
+        hovertemplate="t = %{customdata[0]:.1f} d<br>kappa = %{customdata[1]:.2f}<extra></extra>"))
+    fig.add_trace(go.Scatter(x=[0], y=[0], mode="markers", name="Sun",
+                             marker={"size": 14, "color": "#f2b705"}))
+    fig.update_xaxes(title_text="x [AU]")
+    fig.update_yaxes(title_text="y [AU]", scaleanchor="x", scaleratio=1)
+    return _layout(fig, "Top view (ecliptic plane)", 620)
+
+
+def _history(rows, title: str, d: PlotData, height: int):
+    """Stacked time histories: rows = [(y label, [(name, values, color), ...]), ...]."""
+    from plotly.subplots import make_subplots
+
+    go = _go()
+    fig = make_subplots(rows=len(rows), cols=1, shared_xaxes=True, vertical_spacing=0.05)
+    for i, (label, series) in enumerate(rows, start=1):
+        for name, values, color, dash in series:
+            fig.add_trace(go.Scatter(x=d.t_days, y=values, mode="lines", name=name,
+                                     line={"color": color, "dash": dash}), row=i, col=1)
+        fig.update_yaxes(title_text=label, row=i, col=1)
+    fig.update_xaxes(title_text="time from departure [days]", row=len(rows), col=1)
+    return _layout(fig, title, height)
+
+
+def controls_figure(d: PlotData):
+    return _history([
+        ("kappa [-]", [("throttle kappa", d.kappa, "#c1121f", "solid")]),
+        ("pitch [deg]", [("pitch", d.pitch_deg, "#2a9d8f", "solid")]),
+        ("clock [deg]", [("clock", d.clock_deg, "#264653", "solid")]),
+    ], "Controls (RTN, piecewise constant per segment)", d, 620)
+
+
+def states_figure(d: PlotData):
+    r_rows = [("spacecraft", d.dist_au, "#222222", "solid")]
+    if d.departure_r_au is not None:
+        r_rows += [(d.departure_name, d.departure_r_au, "#1f77b4", "dash"),
+                   (d.target_name, d.target_r_au, "#c0392b", "dash")]
+    return _history([
+        ("r [AU]", r_rows),
+        ("ecl. latitude [deg]", [("latitude", d.latitude_deg, "#6a4c93", "solid")]),
+        ("speed [km/s]", [("|v|", d.speed_km_s, "#222222", "solid"),
+                          ("transverse", d.transverse_speed_km_s, "#2a9d8f", "solid"),
+                          ("radial", d.radial_speed_km_s, "#e76f51", "solid")]),
+    ], "States (heliocentric ECLIPJ2000)", d, 620)
+
+
+def thrust_figure(d: PlotData):
+    a = d.a_rtn_mm_s2
+    return _history([
+        ("|a| [mm/s^2]", [("available a_c r_E/r", d.scale_mm_s2, "#222222", "dash"),
+                          ("|a| used", d.accel_mm_s2, "#c1121f", "solid")]),
+        ("RTN [mm/s^2]", [("radial", a[:, 0], "#e76f51", "solid"),
+                          ("transverse", a[:, 1], "#2a9d8f", "solid"),
+                          ("normal", a[:, 2], "#6a4c93", "solid")]),
+    ], "Thrust (mm/s^2, RTN)", d, 520)
+
+
+def bubble_figure(d: PlotData):
+    """Attainable set in the (transverse, radial) plane at unit scale, with the used points."""
+    go = _go()
+    b = bubble_outline(d.sail)
+    fig = go.Figure()
+    px = np.concatenate([b["perp"], -b["perp"][::-1]])
+    py = np.concatenate([b["radial"], b["radial"][::-1]])
+    fig.add_trace(go.Scatter(x=px, y=py, mode="lines", name="attainable S",
+                             fill="toself" if d.sail.throttle == "free" else None,
+                             line={"color": "#1d3557"}, fillcolor="rgba(168,218,220,0.5)"))
+    cone = np.radians(b["cone_deg"])
+    fig.add_trace(go.Scatter(x=[1.05 * np.sin(cone), 0, -1.05 * np.sin(cone)],
+                             y=[1.05 * np.cos(cone), 0, 1.05 * np.cos(cone)], mode="lines",
+                             name=f"cone {b['cone_deg']:.2f} deg" + (" (pitch cap)" if b["capped"] else ""),
+                             line={"color": "#e63946", "dash": "dash", "width": 1}))
+    x, y = used_accelerations(d)
+    fig.add_trace(go.Scatter(x=x, y=y, mode="markers", name="used by the solution",
+                             marker={"color": d.t_days, "colorscale": "Viridis", "size": 5,
+                                     "colorbar": {"title": {"text": "days"}, "len": 0.6}},
+                             customdata=d.t_days,
+                             hovertemplate="t = %{customdata:.1f} d<extra></extra>"))
+    fig.update_xaxes(title_text="transverse / (a_c r_E/r) [-]", range=[-0.5, 0.5])
+    fig.update_yaxes(title_text="radial / (a_c r_E/r) [-]", range=[-0.05, 1.08],
+                     scaleanchor="x", scaleratio=1)
+    return _layout(fig, "Force bubble (normalised by the local scale)", 620)
+
+
+FIGURES = (trajectory_figure, top_view_figure, controls_figure, states_figure, thrust_figure,
+           bubble_figure)
+
+
+def report_html(source, *, per_segment: int = 24) -> str:
+    """The report as one HTML string (a Solution or its PlotData)."""
+    import plotly
+    from plotly.offline import get_plotlyjs
+
+    from .. import __version__
+
+    d = source if isinstance(source, PlotData) else from_solution(source, per_segment=per_segment)
+    verified = bool(d.verification and d.verification.get("passed"))
+    rows = []
+    for key, value in d.summary.items():
+        cls = ' class="ok"' if key == "verdict" and verified else ' class="bad"' if key == "verdict" else ""
+        rows.append(f"<tr><th>{html.escape(key)}</th><td{cls}>{html.escape(str(value))}</td></tr>")
+    plots = []
+    for i, make in enumerate(FIGURES):
+        fig = make(d)
+        plots.append('<div class="plot">' + fig.to_html(
+            full_html=False, include_plotlyjs=False, include_mathjax=False,
+            div_id=f"plot-{make.__name__.removesuffix('_figure')}", config=CONFIG) + "</div>")
+    title = html.escape(f"esail: {d.title}")
+    return "\n".join([
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{title}</title>",
+        f"<style>{_CSS}</style>",
+        f'<script type="text/javascript">{get_plotlyjs()}</script>',
+        "</head><body>",
+        f"<h1>{html.escape(d.title)}</h1>",
+        f'<p class="sub">{html.escape(d.sail_text)}; states heliocentric ECLIPJ2000, epochs TDB; '
+        "curves re-integrated from the solution's own nodes and controls (DOP853).</p>",
+        '<table class="summary">', *rows, "</table>",
+        *plots,
+        f"<footer>esail {html.escape(__version__)}, plotly {html.escape(plotly.__version__)} "
+        "(embedded: this file works offline).</footer>",
+        "</body></html>",
+    ])
+
+
+def write_report(source, path, *, per_segment: int = 24) -> str:
+    """Write the report to ``path`` atomically; returns the path."""
+    from ..solution import atomic_write
+
+    path = Path(path)
+    atomic_write(path, report_html(source, per_segment=per_segment))
+    return str(path)
