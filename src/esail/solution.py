@@ -172,11 +172,33 @@ class Solution:
             text = Path(source).read_text()
         return cls.from_dict(json.loads(text))
 
-    def write(self, out_dir: str | Path) -> dict:
+    # ---------------------------------------------------------------- figures
+    def plot(self, out_dir: str | Path | None = None, dpi: int = 150) -> dict:
+        """The figures of :mod:`esail.plots.figures` (needs the ``plots`` extra).
+
+        Without ``out_dir``: {name: matplotlib Figure}. With it: writes ``<name>.png`` there
+        and returns {name: path}.
+        """
+        from .plots import figures
+
+        if out_dir is None:
+            return figures.solution_figures(self)
+        return figures.save_figures(self, out_dir, dpi=dpi)
+
+    def report(self, path: str | Path = "report.html") -> str:
+        """Write the self-contained interactive HTML report (:mod:`esail.plots.report`)."""
+        from .plots.report import write_report
+
+        return write_report(self, path)
+
+    def write(self, out_dir: str | Path, *, plots: bool = False, report: bool = False,
+              dpi: int = 150) -> dict:
         """Write solution.json and trajectory.csv into out_dir (atomically). Returns the paths.
 
-        A failed solve never replaces a converged solution already there: it goes to
-        solution.failed.json instead.
+        ``plots``: also the PNG figures (``<name>.png``); ``report``: also ``report.html``
+        (both need the ``plots`` extra). A failed solve never replaces a converged solution
+        already there: it goes to solution.failed.json instead, with no figures (they would
+        overwrite the converged solution's).
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -199,6 +221,18 @@ class Solution:
                 writer.writerow([f"{v:.10g}" for v in row])
             atomic_write(out / "trajectory.csv", buf.getvalue())
             paths["trajectory"] = str(out / "trajectory.csv")
+            if plots or report:
+                from .plots.data import from_solution
+
+                data = from_solution(self)  # one re-integration for every figure
+                if plots:
+                    from .plots.figures import save_figures
+
+                    paths.update(save_figures(data, out, dpi=dpi))
+                if report:
+                    from .plots.report import write_report
+
+                    paths["report"] = write_report(data, out / "report.html")
         return paths
 
 
@@ -208,8 +242,16 @@ def atomic_write(path: Path, text: str) -> None:
     try:
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
+        os.chmod(tmp, default_file_mode())  # mkstemp's 0600 would hide results from the group
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def default_file_mode() -> int:
+    """The mode a plain open() would give a new file under the current umask."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask

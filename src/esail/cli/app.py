@@ -171,7 +171,9 @@ def transfer(
     kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
     elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining the target."),
     problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON point-to-point problem file (canonical states)."),
-    out: Optional[str] = typer.Option(None, "--out", help="Directory for solution.json and trajectory.csv."),
+    out: Optional[str] = typer.Option(None, "--out", help="Directory for solution.json, trajectory.csv and the PNG figures."),
+    report: bool = typer.Option(False, "--report", help="Also write report.html (offline, interactive) into --out, or here."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="With --out, skip the PNG figures."),
     json_out: bool = typer.Option(False, "--json", help="Print the solution summary as JSON."),
     verbose: bool = typer.Option(False, "--verbose", help="Show IPOPT's iterations."),
 ):
@@ -206,8 +208,11 @@ def transfer(
         parent = Path(out).resolve().parent
         if not parent.exists():
             raise InputError(f"--out {out}: the parent directory {parent} does not exist.")
+    plots = _plot_options(out, report, no_plots)
     sol = solver.solve(problem)
-    paths = sol.write(out) if out is not None else {}
+    paths = sol.write(out, plots=plots, report=report) if out is not None else {}
+    if report and out is None:
+        paths["report"] = sol.report("report.html")
     summary = _summary(sol)
     summary["files"] = paths
     if json_out:
@@ -221,6 +226,24 @@ def transfer(
         raise typer.Exit(EXIT_NOT_CONVERGED)
     if not sol.verified:
         raise typer.Exit(EXIT_NOT_VERIFIED)
+
+
+def _plot_options(out, report: bool, no_plots: bool) -> bool:
+    """Whether to write PNGs; fail before the solve if --report cannot be honoured."""
+    from .report import PLOTS_HINT, missing_plot_packages
+
+    if report and missing_plot_packages(report=True, figures=False):
+        from ..errors import InputError
+
+        raise InputError(f"--report needs plotly: {PLOTS_HINT}.")
+    if out is None or no_plots:
+        return False
+    if missing_plot_packages(report=False, figures=True):
+        import sys
+
+        sys.stderr.write(f"note: no PNG figures (matplotlib is missing): {PLOTS_HINT}, or pass --no-plots.\n")
+        return False
+    return True
 
 
 def _summary(sol) -> dict:
@@ -254,6 +277,11 @@ def _print_summary(sol, paths) -> None:
     c.print(f"[{style}]{sol.verdict()}[/]")
     for name, path in paths.items():
         c.print(f"  wrote {name}: {path}")
+
+
+from .report import report as _report  # noqa: E402  (typer and the standard library only)
+
+app.command("report")(_report)
 
 
 def main():  # console-script entry point

@@ -1,0 +1,81 @@
+"""``esail report``: re-plot any saved solution.json as an offline HTML report (and PNGs)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from .common import console, handle_errors, print_json
+
+PLOTS_HINT = "install the plotting extra: pip install 'esail[plots]'"
+
+
+def missing_plot_packages(*, report: bool = True, figures: bool = True) -> list[str]:
+    """Which of the ``plots`` extra's packages the requested outputs need but cannot import."""
+    need = (["plotly"] if report else []) + (["matplotlib"] if figures else [])
+    return [name for name in need if importlib.util.find_spec(name) is None]
+
+
+def load_solution(path: str):
+    """Read a solution.json, turning the usual mistakes into one-line InputErrors."""
+    import json
+
+    from ..errors import InputError
+    from ..solution import Solution
+
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"SOLUTION {path}: no such file (give a solution.json written by "
+                         "'esail transfer --out DIR').")
+    try:
+        return Solution.from_json(p)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"SOLUTION {path}: not valid JSON ({exc}).") from None
+    except KeyError as exc:
+        raise InputError(f"SOLUTION {path}: not an esail solution (missing key {exc}).") from None
+
+
+@handle_errors
+def report(
+    solution: str = typer.Argument(..., help="A solution.json written by 'esail transfer --out DIR'."),
+    output: Optional[str] = typer.Option(None, "-o", "--output",
+                                         help="HTML file to write (default: report.html next to SOLUTION)."),
+    png: Optional[str] = typer.Option(None, "--png", help="Also write the PNG figures into this directory."),
+    dpi: int = typer.Option(150, "--dpi", help="Resolution of the PNG figures, dots per inch."),
+    json_out: bool = typer.Option(False, "--json", help="Print the written paths as JSON."),
+):
+    """Offline HTML report of a saved SOLUTION (with --png, also the PNG figures).
+
+    One self-contained file (plotly.js embedded): summary and verification, interactive 3-D
+    trajectory, top view, controls, states, thrust and the force bubble.
+    """
+    from ..errors import InputError
+
+    missing = missing_plot_packages(report=True, figures=png is not None)
+    if missing:
+        raise InputError(f"esail report needs {', '.join(missing)}: {PLOTS_HINT}.")
+    if not 10 <= dpi <= 1200:
+        raise InputError(f"--dpi {dpi}: use 10 to 1200 dots per inch (150 is the default).")
+    out = Path(output) if output is not None else Path(solution).parent / "report.html"
+    if not out.parent.exists():
+        raise InputError(f"--output {out}: the directory {out.parent} does not exist.")
+    sol = load_solution(solution)
+    from ..plots.data import from_solution
+    from ..plots.report import write_report
+
+    data = from_solution(sol)
+    paths = {"report": write_report(data, out)}
+    if png is not None:
+        from ..plots.figures import save_figures
+
+        paths.update(save_figures(data, png, dpi=dpi))
+    if json_out:
+        print_json(paths)
+        return
+    c = console()
+    c.print(f"[bold]{sol.problem.label()}[/]: {sol.tf_days:.2f} days; {sol.verdict()}")
+    for name, path in paths.items():
+        c.print(f"  wrote {name}: {path}")
