@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test bench figures clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/transfers.py
+
+figures: $(STAMP)  # docs/figures/*.png, shown by docs/figures.md
+	$(BIN)/python docs/make_figures.py
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
