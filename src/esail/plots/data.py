@@ -62,6 +62,11 @@ class PlotData:
 
     # ------------------------------------------------------------- derived columns
     @property
+    def scale_text(self) -> str:
+        """The name of the local acceleration scale, for axis labels."""
+        return "a_c (r_E/r)^2" if self.sail.kind == "photon" else "a_c r_E/r"
+
+    @property
     def dist_au(self) -> np.ndarray:
         return np.linalg.norm(self.r_au, axis=1)
 

@@ -224,7 +224,7 @@ def thrust(source, *, figsize=FIGSIZE):
     fig = _figure(figsize)
     axs = fig.subplots(2, 1, sharex=True)
     axs[0].plot(d.t_days, d.scale_mm_s2, color="k", ls="--", lw=0.9,
-                label="available a_c r_E/r" + ("^2" if d.sail.kind == "photon" else ""))
+                label=f"available {d.scale_text}")
     axs[0].plot(d.t_days, d.accel_mm_s2, color="#c1121f", label="|a| used")
     axs[0].set_ylabel("|a| [mm/s^2]")
     axs[0].set_ylim(bottom=0.0)
@@ -246,7 +246,7 @@ def thrust(source, *, figsize=FIGSIZE):
 
 def force_bubble(source, *, figsize=(6.0, 6.0)):
     """The attainable set S in the (transverse, radial) plane normalised by the local scale
-    a_c r_E / r, with the cone of attainable directions (narrowed by a pitch cap, if any), and
+    (a_c r_E / r; a_c (r_E / r)^2 for a photon sail), with the cone of attainable directions (narrowed by a pitch cap, if any), and
     every acceleration the solution used, coloured by time."""
     d = _data(source)
     b = bubble_outline(d.sail)
@@ -257,7 +257,8 @@ def force_bubble(source, *, figsize=(6.0, 6.0)):
             label="kappa = 1, pitch 0..90 deg")
     if d.sail.throttle == "on":
         ax.plot(b["perp"], b["radial"], color="#1d3557", lw=2.0)
-        ax.plot(-b["perp"], b["radial"], color="#1d3557", lw=2.0, label="attainable S (throttle on)")
+        cap = f", pitch <= {d.sail.alpha_max_deg:g} deg" if b["capped"] else ""
+        ax.plot(-b["perp"], b["radial"], color="#1d3557", lw=2.0, label=f"attainable S (throttle on{cap})")
     else:
         px = np.concatenate([b["perp"], -b["perp"][::-1]])
         py = np.concatenate([b["radial"], b["radial"][::-1]])
@@ -268,7 +269,8 @@ def force_bubble(source, *, figsize=(6.0, 6.0)):
     for sign in (1.0, -1.0):
         ax.plot([0, sign * ray * np.sin(cone)], [0, ray * np.cos(cone)], color="#e63946",
                 ls="--", lw=1.0, label=(f"pitch-cap cone {b['cone_deg']:.2f} deg "
-                                        f"(pitch <= {d.sail.alpha_max_deg:g} deg)" if b["capped"]
+                                        f"(pitch <= {d.sail.alpha_max_deg:g} deg)"
+                                        if b["capped"] and d.sail.throttle == "free"
                                         else f"cone {b['cone_deg']:.2f} deg") if sign > 0 else None)
     x, y = used_accelerations(d)
     sc = ax.scatter(x, y, c=d.t_days, s=9, cmap="viridis", zorder=3, label="used by the solution")
@@ -277,8 +279,8 @@ def force_bubble(source, *, figsize=(6.0, 6.0)):
     ax.set_aspect("equal")
     ax.set_xlim(-0.5, 0.5)
     ax.set_ylim(-0.05, 1.08)
-    ax.set_xlabel("transverse a_T / (a_c r_E/r)  [-]  (with normal: sign(a_T) |a_perp|)")
-    ax.set_ylabel("radial a_R / (a_c r_E/r)  [-]")
+    ax.set_xlabel(f"transverse a_T / ({d.scale_text})  [-]  (with normal: sign(a_T) |a_perp|)")
+    ax.set_ylabel(f"radial a_R / ({d.scale_text})  [-]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower right", framealpha=0.85)
     _title(fig, d, "Force bubble")

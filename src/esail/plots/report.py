@@ -146,7 +146,7 @@ def states_figure(d: PlotData):
 def thrust_figure(d: PlotData):
     a = d.a_rtn_mm_s2
     return _history([
-        ("|a| [mm/s^2]", [("available a_c r_E/r", d.scale_mm_s2, "#222222", "dash"),
+        ("|a| [mm/s^2]", [(f"available {d.scale_text}", d.scale_mm_s2, "#222222", "dash"),
                           ("|a| used", d.accel_mm_s2, "#c1121f", "solid")]),
         ("RTN [mm/s^2]", [("radial", a[:, 0], "#e76f51", "solid"),
                           ("transverse", a[:, 1], "#2a9d8f", "solid"),
@@ -167,7 +167,8 @@ def bubble_figure(d: PlotData):
     cone = np.radians(b["cone_deg"])
     fig.add_trace(go.Scatter(x=[1.05 * np.sin(cone), 0, -1.05 * np.sin(cone)],
                              y=[1.05 * np.cos(cone), 0, 1.05 * np.cos(cone)], mode="lines",
-                             name=f"cone {b['cone_deg']:.2f} deg" + (" (pitch cap)" if b["capped"] else ""),
+                             name=f"cone {b['cone_deg']:.2f} deg"
+                             + (" (pitch cap)" if b["capped"] and d.sail.throttle == "free" else ""),
                              line={"color": "#e63946", "dash": "dash", "width": 1}))
     x, y = used_accelerations(d)
     fig.add_trace(go.Scatter(x=x, y=y, mode="markers", name="used by the solution",
@@ -175,8 +176,8 @@ def bubble_figure(d: PlotData):
                                      "colorbar": {"title": {"text": "days"}, "len": 0.6}},
                              customdata=d.t_days,
                              hovertemplate="t = %{customdata:.1f} d<extra></extra>"))
-    fig.update_xaxes(title_text="transverse / (a_c r_E/r) [-]", range=[-0.5, 0.5])
-    fig.update_yaxes(title_text="radial / (a_c r_E/r) [-]", range=[-0.05, 1.08],
+    fig.update_xaxes(title_text=f"transverse / ({d.scale_text}) [-]", range=[-0.5, 0.5])
+    fig.update_yaxes(title_text=f"radial / ({d.scale_text}) [-]", range=[-0.05, 1.08],
                      scaleanchor="x", scaleratio=1)
     return _layout(fig, "Force bubble (normalised by the local scale)", 620)
 
