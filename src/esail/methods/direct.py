@@ -86,15 +86,21 @@ class Direct:
         tried = []
         sols = []
         budget = self.max_iter
+        limits = None
         for i, cand in enumerate(cands):
-            sol = self.solve_from_shape(problem, cand, max_iter=budget)
+            # Verification (a DOP853 re-integration) waits until a candidate could be kept.
+            sol = self.solve_from_shape(problem, cand, max_iter=budget, extra_options=limits, verify=False)
             if i == 0 and sol.converged:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
-                # needs many times the iterations of the natural one is a far worse optimum.
+                # needs many times the iterations (or the time) of the natural one is a far
+                # worse optimum.
                 budget = min(self.max_iter, max(60, 2 * sol.iterations))
-            tried.append(_summary(sol, revs=cand.revs, tf_guess_days=cand.T * TU_DAYS))
+                limits = {"max_wall_time": max(5.0, 3.0 * sol.solve_time_s)}
             sols.append(sol)
-        best = self._refine_best(problem, sols, tried)
+        refined = []
+        best = self._refine_best(problem, sols, refined)
+        tried = [_summary(sol, revs=cand.revs, tf_guess_days=cand.T * TU_DAYS)
+                 for cand, sol in zip(cands, sols)] + refined
         best.info["candidates"] = tried
         return best
 
@@ -109,6 +115,8 @@ class Direct:
         for sol in sorted((s for s in sols if s.converged), key=lambda s: s.tf):
             if best is not None and sol.tf >= best.tf:
                 break
+            if sol.verification is None:
+                sol.verify()
             if not sol.verified and self.segments is None:
                 sol = self.refine(problem, sol)
                 tried.append(_summary(sol, revs=sol.info.get("revs"), refined=True))
@@ -116,6 +124,8 @@ class Direct:
                 best = sol
         if best is None:
             best = min(sols, key=lambda s: (0 if s.converged else 1, s.tf))
+        if best.verification is None:
+            best.verify()
         return best
 
     def refine(self, problem, sol: Solution) -> Solution:
@@ -156,16 +166,18 @@ class Direct:
         ph = guesses._phase(math.atan2(r0[1], r0[0]), math.atan2(rf[1], rf[0]))
         return guesses.Candidate(T, ph + guesses.TWO_PI * self.revs, self.revs)
 
-    def solve_from_shape(self, problem, cand, max_iter=None) -> Solution:
+    def solve_from_shape(self, problem, cand, max_iter=None, extra_options=None, verify=True) -> Solution:
         """One NLP solve from the cubic-shape guess of a (T, sweep) candidate."""
         r0, v0 = problem.departure_state()
         rf, vf = problem.arrival_state(cand.T)
         shape = guesses.cubic_shape(r0, v0, rf, vf, cand.T, cand.sweep)
-        sol = self.solve_shape(problem, shape, cand.sweep, max_iter=max_iter)
+        sol = self.solve_shape(problem, shape, cand.sweep, max_iter=max_iter,
+                               extra_options=extra_options, verify=verify)
         sol.info.update({"revs": cand.revs, "tf_guess_days": cand.T * TU_DAYS})
         return sol
 
-    def solve_shape(self, problem, shape, sweep: float, max_iter=None) -> Solution:
+    def solve_shape(self, problem, shape, sweep: float, max_iter=None, extra_options=None,
+                    verify=True) -> Solution:
         """One NLP solve warm-started from any shape.
 
         ``shape`` needs ``T`` (flight time, TU) and ``cartesian(tau) -> (r, v, a)`` with
@@ -175,7 +187,8 @@ class Direct:
         """
         n_seg = self.segments or self.segments_for(sweep)
         x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
-        return self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter)
+        return self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
+                                     extra_options=extra_options, verify=verify)
 
     def segments_for(self, sweep: float) -> int:
         """Mesh size for an azimuth sweep (rad): ``segments_per_rev`` per revolution."""
@@ -197,7 +210,7 @@ class Direct:
         return sol
 
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
-                         extra_options=None) -> Solution:
+                         extra_options=None, verify=True) -> Solution:
         """Solve from node states (N+1, 7), controls (N, 4) = (kappa, d) and Sundman constant."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
@@ -246,14 +259,15 @@ class Direct:
         sol.info["initial_guess"] = {"t_tu": x_guess_nodes[:, 6].tolist(),
                                      "r_au": x_guess_nodes[:, :3].tolist()}
         sol.info["segments"] = n_seg
-        sol.verify()
+        if verify:
+            sol.verify()
         return sol
 
 
 def _summary(sol: Solution, **extra) -> dict:
     v = sol.verification or {}
     return {**extra, "segments": len(sol.kappa), "converged": sol.converged, "tf_days": sol.tf_days,
-            "verified": sol.verified, "iterations": sol.iterations, "solve_time_s": sol.solve_time_s,
+            "verified": sol.verified if sol.verification is not None else None, "iterations": sol.iterations, "solve_time_s": sol.solve_time_s,
             "position_miss_km": v.get("position_miss_km"), "velocity_miss_m_s": v.get("velocity_miss_m_s")}
 
 
