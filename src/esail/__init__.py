@@ -23,7 +23,7 @@ __version__ = "0.1.0"
 
 
 _API = frozenset({
-    "ConvergenceError", "Direct", "ESail", "EphemerisRangeError", "EsailError", "InputError",
+    "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
     "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
 })

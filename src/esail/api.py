@@ -2,7 +2,9 @@
 
     import esail
     problem = esail.Rendezvous("mars", depart="2029-02-01", sail=esail.ESail(ac_mm_s2=1.0))
-    sol = esail.solve(problem)                   # method=esail.Direct() by default
+    sol = esail.solve(problem)                   # esail.methods.DEFAULT_METHOD by default
+    esail.solve(problem, esail.Bezier(degree=12))  # the shape-based first answer
+    esail.solve(problem, esail.Hybrid())           # Bezier, then direct from its shape
     sol.tf_days, sol.verification["position_miss_km"]
     sol.write("results/earth-mars")              # solution.json + trajectory.csv
 
@@ -15,20 +17,24 @@ from __future__ import annotations
 from .ephemeris import get_body, list_bodies
 from .epochs import et_to_iso, parse_epoch
 from .errors import ConvergenceError, EphemerisRangeError, EsailError, InputError, UnknownBodyError
-from .methods import Direct
+from .methods import Bezier, Direct, Hybrid
 from .problem import PointToPoint, Rendezvous, problem_from_dict
 from .sail import ESail, PhotonSail, make_sail
 from .solution import Solution
 
 
 def solve(problem, method=None) -> Solution:
-    """Solve ``problem`` with ``method`` (default :class:`Direct`); the result is verified."""
-    method = method if method is not None else Direct()
+    """Solve ``problem`` with ``method`` (default: ``esail.methods.DEFAULT_METHOD``); the
+    result is verified."""
+    if method is None:
+        from .methods import make_method
+
+        method = make_method()
     return method.solve(problem)
 
 
 __all__ = [
-    "ConvergenceError", "Direct", "ESail", "EphemerisRangeError", "EsailError", "InputError",
+    "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
     "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
 ]

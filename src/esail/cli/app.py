@@ -161,7 +161,9 @@ def transfer(
     target: Optional[str] = typer.Argument(None, help="Target body (e.g. mars, jupiter, didymos)."),
     depart: Optional[str] = typer.Option(None, "--depart", help="Departure epoch, YYYY-MM-DD (TDB; append ' UTC' for UTC) or JD."),
     ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
-    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    method: Optional[str] = typer.Option(None, "--method", help="Solution method: direct, bezier or hybrid (Bezier, then direct from its shape). Default: esail.methods.DEFAULT_METHOD."),
+    degree: Optional[int] = typer.Option(None, "--degree", help="Bezier degree of each coordinate (bezier, hybrid; default 12)."),
+    check_points: Optional[int] = typer.Option(None, "--check-points", help="Points where the Bezier shape's thrust must be attainable (bezier, hybrid; default 150)."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1], coasting allowed) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
@@ -181,12 +183,12 @@ def transfer(
     verification.
     """
     from ..errors import InputError
-    from ..methods import Direct
+    from ..methods import make_method
     from ..problem import PointToPoint, Rendezvous
     from ..sail import make_sail
 
-    if method != "direct":
-        raise InputError(f"--method {method!r}: available methods: direct.")
+    solver = make_method(method, segments=segments, revs=revs, degree=degree,
+                         check_points=check_points, verbose=verbose)
     if problem_file is not None:
         if departure or target or depart:
             raise InputError("--problem FILE replaces DEPARTURE TARGET --depart: give one or the other.")
@@ -199,7 +201,6 @@ def transfer(
         sail_model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
         problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
                              max_days=max_days, kernel=kernel, elements=elements)
-    solver = Direct(segments=segments, revs=revs, verbose=verbose)
     if out is not None:
         from pathlib import Path
 
@@ -217,7 +218,9 @@ def transfer(
     if not sol.converged:
         import sys
 
-        sys.stderr.write(f"error: the solver did not converge: {sol.solver_status}\n")
+        status = sol.solver_status
+        reason = status if status.startswith(("infeasible", "no feasible")) else f"the solver did not converge: {status}"
+        sys.stderr.write(f"error: {reason}\n")
         raise typer.Exit(EXIT_NOT_CONVERGED)
     if not sol.verified:
         raise typer.Exit(EXIT_NOT_VERIFIED)
@@ -231,6 +234,22 @@ def _summary(sol) -> dict:
         "verdict": sol.verdict()}
 
 
+def _method_line(sol) -> str:
+    name = sol.method["name"]
+    line = f"{name}, {sol.info.get('segments')} segments, revs {sol.info.get('revs')}"
+    if name == "bezier":
+        f = sol.info.get("feasibility", {})
+        line += (f", degree {sol.method['degree']}, {sol.method['check_points']} check points; "
+                 f"worst excursion outside the attainable set {f.get('max_violation', float('nan')):.2e} "
+                 f"of a_c r_E/r on {f.get('dense_points')} points")
+    elif name == "hybrid":
+        b = sol.info.get("bezier", {})
+        line += (f"; Bezier stage {b.get('tf_days', float('nan')):.2f} d "
+                 f"({'feasible' if b.get('feasible') else 'infeasible'}, {b.get('iterations')} iterations, "
+                 f"{b.get('wall_time_s', float('nan')):.2f} s), warm start: {sol.info.get('warm_start')}")
+    return line
+
+
 def _print_summary(sol, paths) -> None:
     from rich.table import Table
 
@@ -241,7 +260,7 @@ def _print_summary(sol, paths) -> None:
     table.add_column("value")
     table.add_row("flight time", f"{sol.tf_days:.2f} days ({sol.tf_days / 365.25:.3f} years)")
     table.add_row("departure / arrival", f"{sol.to_dict()['departure_tdb']} / {sol.to_dict()['arrival_tdb']} TDB")
-    table.add_row("method", f"{sol.method['name']}, {sol.info.get('segments')} segments, revs {sol.info.get('revs')}")
+    table.add_row("method", _method_line(sol))
     table.add_row("solver", f"{sol.solver_status}, {sol.iterations} iterations")
     table.add_row("time", f"build {sol.build_time_s:.2f} s, solve {sol.solve_time_s:.2f} s")
     if v:
@@ -254,6 +273,11 @@ def _print_summary(sol, paths) -> None:
     c.print(f"[{style}]{sol.verdict()}[/]")
     for name, path in paths.items():
         c.print(f"  wrote {name}: {path}")
+
+
+from .study import study_app  # noqa: E402  (sub-app: its commands import their machinery lazily)
+
+app.add_typer(study_app, name="study")
 
 
 def main():  # console-script entry point

@@ -91,6 +91,15 @@ class SailModel(ABC):
     def nlp_constraints(self, kappa, d) -> list[tuple[object, float, float]]:
         """Constraints (expression, lower, upper) that keep (kappa, d) in the attainable set."""
 
+    def accel_constraints(self, a_rtn, r):
+        """Constraints (expression, lower, upper) that keep an RTN acceleration itself in the set.
+
+        For methods that prescribe the acceleration (shape-based methods) rather than the
+        control. None when the model has no smooth witness-free description; such methods then
+        pair the acceleration with a control (kappa, d) under :meth:`nlp_constraints`.
+        """
+        return None
+
     @abstractmethod
     def d_lower_bound_radial(self) -> float:
         """Simple lower bound on d_R implied by the pitch cap (-1 when it does not bind)."""

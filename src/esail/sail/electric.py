@@ -77,6 +77,30 @@ class ESail(SailModel):
             out.append((d[1] ** 2 + d[2] ** 2 - t2 * (3.0 + d[0]) ** 2, -math.inf, 0.0))
         return out
 
+    def accel_constraints(self, a_rtn, r):
+        """a in S (free throttle), in x = a_R / A, y^2 = (a_T^2 + a_N^2) / A^2, A = a_c r_E / r:
+
+        * x >= 0 and y^2 <= tan^2(gamma) x^2: the cone (gamma = 19.47 deg, or the capped cone);
+        * (x - 3/4)^2 + y^2 - 1/16 <= (9/8) max(0, 2/3 - x)^2: the ball where x >= 2/3. On the
+          cone's edge the left side equals the right side exactly (the edge is tangent to the
+          ball at x = 2/3), so for x < 2/3 this adds nothing to the cone: the set is exactly
+          the convex hull of the origin and the ball, and the constraint is C^1.
+
+        None for the always-on throttle (a must lie on a circle: no interior to work in).
+        """
+        if self.throttle == "on":
+            return None
+        s = r / self.ac
+        x = a_rtn[0] * s
+        y2 = (a_rtn[1] ** 2 + a_rtn[2] ** 2) * s * s
+        t2 = math.tan(self.cone_angle) ** 2
+        gap = m.fmax(2.0 / 3.0 - x, 0.0)
+        return [
+            (x, 0.0, math.inf),
+            (y2 - t2 * x * x, -math.inf, 0.0),
+            ((x - 0.75) ** 2 + y2 - 0.0625 - 1.125 * gap * gap, -math.inf, 0.0),
+        ]
+
     def guess_d(self) -> np.ndarray:
         pitch = min(math.radians(45.0), self.alpha_max)
         return self.d_from_angles(pitch, 0.0)

@@ -1,0 +1,242 @@
+"""The Bezier shape-based method and the Bezier -> direct hybrid."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import esail
+from esail.methods import guess
+from esail.methods.bezier import (Bezier, BezierShape, _build, bernstein, bernstein_derivative,
+                                  boundary_points, fit_control_points)
+from esail.problem import Rendezvous
+from esail.sail import ESail
+
+from conftest import ONE_KM_AU, ONE_MM_S_VU
+
+taus = st.floats(0.0, 1.0, allow_nan=False)
+degrees = st.integers(1, 30)
+
+
+# ------------------------------------------------------------------ Bernstein basis
+@given(degrees, taus)
+def test_bernstein_partition_of_unity_and_nonnegative(n, t):
+    B = bernstein(n, [t])[0]
+    assert np.all(B >= 0.0)
+    assert B.sum() == pytest.approx(1.0, abs=1e-12)
+
+
+@given(degrees, taus, st.integers(1, 2))
+def test_derivatives_of_the_partition_of_unity_vanish(n, t, order):
+    assert bernstein_derivative(n, [t], order)[0].sum() == pytest.approx(0.0, abs=1e-8 * n**order)
+
+
+@given(degrees, taus)
+def test_bernstein_symmetry(n, t):
+    np.testing.assert_allclose(bernstein(n, [t])[0], bernstein(n, [1.0 - t])[0][::-1], atol=1e-14)
+
+
+@given(st.integers(2, 20), taus, st.integers(1, 2))
+def test_derivative_identity_matches_the_power_form(n, t, order):
+    """dB_{j,n} from the identity equals the derivative of the expanded polynomial."""
+    from numpy.polynomial import polynomial as Pn
+
+    got = bernstein_derivative(n, [t], order)[0]
+    for j in range(n + 1):
+        # C(n,j) x^j (1-x)^(n-j) as power-series coefficients
+        coeff = math.comb(n, j) * Pn.polymul([0.0] * j + [1.0], Pn.polypow([1.0, -1.0], n - j))
+        want = Pn.polyval(t, Pn.polyder(coeff, order))
+        assert got[j] == pytest.approx(want, abs=1e-9 * 4.0**n)
+
+
+@given(st.integers(2, 20), taus, st.lists(st.floats(-5, 5), min_size=21, max_size=21))
+def test_curve_derivative_is_the_degree_lowered_difference_curve(n, t, pts):
+    """q'(t) = n sum_j (P_{j+1} - P_j) B_{j,n-1}(t): the control-point form of the identity."""
+    P = np.array(pts[: n + 1])
+    direct = bernstein_derivative(n, [t], 1)[0] @ P
+    lowered = n * bernstein(n - 1, [t])[0] @ np.diff(P)
+    assert direct == pytest.approx(lowered, abs=1e-9 * (1 + np.abs(P).max()) * n)
+
+
+vec3 = st.lists(st.floats(-3, 3), min_size=3, max_size=3).map(np.array)
+
+
+@given(st.integers(4, 30), vec3, vec3, vec3, vec3, st.integers(0, 1000))
+def test_boundary_control_points_reproduce_the_boundary_states(n, q0, dq0, qf, dqf, seed):
+    P = np.random.default_rng(seed).normal(size=(3, n + 1))
+    P[:, 0], P[:, 1], P[:, n - 1], P[:, n] = boundary_points(q0, dq0, qf, dqf, n)
+    shape = BezierShape(P, T=2.0)
+    q, dq, _ = shape.coords([0.0, 1.0])
+    scale = 1 + max(np.abs(v).max() for v in (q0, dq0, qf, dqf))
+    np.testing.assert_allclose(q[:, 0], q0, atol=1e-12 * scale)
+    np.testing.assert_allclose(q[:, 1], qf, atol=1e-12 * scale)
+    np.testing.assert_allclose(dq[:, 0], dq0, atol=1e-11 * scale * n)
+    np.testing.assert_allclose(dq[:, 1], dqf, atol=1e-11 * scale * n)
+
+
+def test_least_squares_fit_reproduces_the_cubic_guess_exactly():
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    r0, v0 = problem.departure_state()
+    T = 8.7
+    rf, vf = problem.arrival_state(T)
+    sweep = (math.atan2(rf[1], rf[0]) - math.atan2(r0[1], r0[0])) % (2 * math.pi)
+    cubic = guess.cubic_shape(r0, v0, rf, vf, T, sweep)
+    n = 12
+    fixed = boundary_points(cubic.q0, cubic.dq0, cubic.qf, cubic.dqf, n)
+    shape = BezierShape(fit_control_points(cubic, n, fixed, np.linspace(0, 1, 150)), T)
+    tau = np.linspace(0, 1, 37)
+    for a, b in zip(shape.cartesian(tau), cubic.cartesian(tau)):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    # Boundary states: the Cartesian state of the shape is the departure state and the target's.
+    r, v, _ = shape.cartesian([0.0, 1.0])
+    assert np.linalg.norm(r[0] - r0) < ONE_KM_AU * 1e-6 and np.linalg.norm(v[0] - v0) < ONE_MM_S_VU
+    assert np.linalg.norm(r[1] - rf) < ONE_KM_AU * 1e-6 and np.linalg.norm(v[1] - vf) < ONE_MM_S_VU
+
+
+def test_flight_time_estimate_reproduces_the_study_earth_mars_value():
+    """MODEL.md section 6: 8.74 TU for p0 = 1, pf = 1.5104 AU, a_c = 0.1686, Mars's inclination."""
+    inc = math.radians(1.85)  # Mars's orbit to the ecliptic
+    r0, v0 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    pf = 1.5104
+    rf = np.array([0.0, pf, 0.0])
+    vf = np.sqrt(1.0 / pf) * np.array([-math.cos(inc), 0.0, math.sin(inc)])
+    assert guess.flight_time_estimate(r0, v0, rf, vf, 0.1686) == pytest.approx(8.74, abs=0.01)
+
+
+# ------------------------------------------------------------------ the attainable set
+@given(st.floats(-0.3, 1.3), st.floats(0.0, 0.6), st.floats(0.0, 2 * math.pi),
+       st.sampled_from([90.0, 50.0, 30.0]))
+def test_acceleration_constraints_describe_the_attainable_set(x, y, clock, cap):
+    """The witness-free constraints hold exactly where the sail's own geometry says "inside",
+    except within 1e-6 of the boundary (where either answer is right)."""
+    sail = ESail(1.0, alpha_max_deg=cap)
+    r = 1.7
+    A = sail.ac / r
+
+    def accel(xx, yy):
+        return A * np.array([xx, yy * math.cos(clock), yy * math.sin(clock)])
+
+    def holds(a):
+        return all(lo <= float(e) <= hi for e, lo, hi in sail.accel_constraints(a, r))
+
+    a = accel(x, y)
+    if holds(a) != sail.contains(a, r, tol=0.0):
+        eps = 1e-6
+        near = {sail.contains(accel(x + dx, y + dy), r, tol=0.0)
+                for dx in (-eps, 0.0, eps) for dy in (-eps, 0.0, eps)}
+        assert near == {True, False}, (x, y, cap)
+
+
+def test_acceleration_constraints_on_the_boundary_and_off_it():
+    sail = ESail(1.0)
+    r = 1.0
+    A = sail.ac
+    full = sail.accel_from_angles(1.0, math.radians(30.0), 0.4, r)  # on the ball
+    edge = 0.5 * sail.accel_from_angles(1.0, math.atan(math.sqrt(2.0)), 1.0, r)  # on the cone
+    for a in (full, edge, np.zeros(3)):
+        assert all(lo - 1e-12 <= float(e) <= hi + 1e-12 for e, lo, hi in sail.accel_constraints(a, r))
+    for a in (1.01 * full, np.array([-0.01 * A, 0, 0]), np.array([0.3 * A, 0.2 * A, 0.0])):
+        assert not all(lo <= float(e) <= hi for e, lo, hi in sail.accel_constraints(a, r))
+    assert ESail(1.0, throttle="on").accel_constraints(full, r) is None
+
+
+# ------------------------------------------------------------------ the NLP
+def test_structured_derivatives_equal_casadis_own():
+    import casadi as ca
+
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    nlp = _build(problem, 7, 15)
+    x, p, g = nlp["nlp"]["x"], nlp["nlp"]["p"], nlp["nlp"]["g"]
+    rng = np.random.default_rng(3)
+    w0 = np.concatenate([[8.7], 1.0 + 0.3 * rng.normal(size=x.numel() - 1)])
+    ref = [3.0, 8.7, 0.5]
+    lam = rng.normal(size=g.numel())
+    J_auto = np.asarray(ca.Function("j", [x, p], [ca.jacobian(g, x)])(w0, ref))
+    J_mine = np.asarray(nlp["options"]["jac_g"](w0, ref)[1])
+    np.testing.assert_allclose(J_mine, J_auto, rtol=1e-10, atol=1e-10 * np.abs(J_auto).max())
+    H_auto = np.asarray(ca.Function("h", [x, p], [ca.triu(ca.hessian(ca.dot(ca.DM(lam), g), x)[0])])(w0, ref))
+    H_mine = np.asarray(nlp["options"]["hess_lag"](w0, ref, 1.0, lam))
+    np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(esail.InputError, match="degree"):
+        Bezier(degree=3)
+    with pytest.raises(esail.InputError, match="check_points"):
+        Bezier(degree=20, check_points=12)
+    with pytest.raises(esail.InputError, match="revs"):
+        Bezier(revs=-1)
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0, throttle="on"))
+    with pytest.raises(esail.InputError, match="hybrid"):
+        Bezier().solve(problem)
+
+
+# ------------------------------------------------------------------ Earth -> Mars
+@pytest.fixture(scope="module")
+def mars():
+    return Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+
+
+@pytest.fixture(scope="module")
+def direct_mars(mars):
+    sol = esail.solve(mars, esail.Direct(candidates=1))
+    assert sol.verified, sol.verification
+    return sol
+
+
+@pytest.fixture(scope="module")
+def bezier_run(mars):
+    # The revolution count is forced to keep the suite fast; the hybrid test below runs the
+    # Bezier method's own candidate search.
+    method = esail.Bezier(degree=12, revs=0)
+    best = method.best(method.solve_shapes(mars))
+    return method, best
+
+
+@pytest.fixture(scope="module")
+def bezier_mars(mars, bezier_run):
+    method, best = bezier_run
+    return method.to_solution(mars, best)
+
+
+def test_bezier_earth_mars_is_feasible_and_within_one_percent_of_the_direct_optimum(bezier_mars, direct_mars):
+    sol = bezier_mars
+    assert sol.converged, sol.solver_status
+    f = sol.info["feasibility"]
+    assert f["feasible"] and f["max_violation"] <= 1e-3 and f["dense_points"] >= 10 * 150
+    assert sol.tf_days == pytest.approx(direct_mars.tf_days, rel=0.01)
+    # A shape obeys the same dynamics with a continuous control; it cannot beat the optimum
+    # of the piecewise-constant problem by more than the discretisations differ.
+    assert sol.tf_days > direct_mars.tf_days * (1 - 2e-3)
+    assert sol.method["name"] == "bezier" and sol.method["degree"] == 12
+    assert len(sol.info["initial_guess"]["t_tu"]) == len(sol.t_nodes)
+    v = sol.verification
+    assert v is not None and v["position_miss_km"] > 0 and v["max_control_violation"] == 0.0
+
+
+def test_bezier_miss_is_limited_by_piecewise_constant_sampling(mars, bezier_run, bezier_mars):
+    """More segments of the same shape's projected controls: the miss falls steeply."""
+    method, best = bezier_run
+    fine = method.to_solution(mars, best, segments=600)
+    coarse = bezier_mars.verification
+    assert fine.verification["position_miss_km"] < coarse["position_miss_km"] / 5.0
+    assert fine.verification["max_segment_defect_km"] < coarse["max_segment_defect_km"] / 20.0
+
+
+def test_bezier_solution_round_trips_through_json(bezier_mars, tmp_path):
+    paths = bezier_mars.write(tmp_path)
+    back = esail.Solution.from_json(paths["solution"])
+    assert back.method["name"] == "bezier"
+    assert back.info["feasibility"]["max_violation"] == pytest.approx(bezier_mars.info["feasibility"]["max_violation"])
+    assert back.tf_days == pytest.approx(bezier_mars.tf_days, abs=1e-9)
+
+
+def test_hybrid_equals_direct_on_earth_mars(mars, direct_mars):
+    sol = esail.solve(mars, esail.Hybrid())
+    assert sol.verified, sol.verification
+    assert sol.method["name"] == "hybrid"
+    assert sol.info["warm_start"] == "bezier"
+    assert sol.info["bezier"]["feasible"]
+    assert sol.tf_days == pytest.approx(direct_mars.tf_days, rel=1e-3)
