@@ -135,3 +135,41 @@ def test_user_elements_file_for_state_and_transfer_validation(tmp_path):
     assert res.exit_code == 2 and "e" in res.output
     res = run("transfer", "earth", "rock", "--depart", "2030-01-01", "--elements", str(bad))
     assert res.exit_code == 2
+
+
+@pytest.mark.parametrize("args, word", [
+    (("transfer", "earth", "mars", "--depart", "2029-02-01", "--method", "bezier", "--degree", "3"), "degree"),
+    (("transfer", "earth", "mars", "--depart", "2029-02-01", "--method", "bezier", "--check-points", "5"), "check_points"),
+    (("transfer", "earth", "mars", "--depart", "2029-02-01", "--method", "direct", "--degree", "10"), "--degree"),
+    (("transfer", "earth", "mars", "--depart", "2029-02-01", "--method", "bezier", "--throttle", "on"), "hybrid"),
+    (("study", "degree", "earth", "mars", "--depart", "2029-02-01", "--degrees", "6:x"), "--degrees"),
+    (("study", "degree", "earth", "mars", "--depart", "2029-02-01", "--degrees", "2:8"), "--degrees"),
+])
+def test_bezier_bad_input_is_named(args, word):
+    res = run(*args)
+    assert res.exit_code == 2, res.output
+    assert word in res.output and "Traceback" not in res.output
+
+
+def test_bezier_infeasible_request_is_reported_not_solved():
+    """0.05 mm/s^2 cannot reach Mars within 200 days: no shape, exit code 1, a clear reason."""
+    res = run("transfer", "earth", "mars", "--depart", "2029-02-01", "--ac", "0.05",
+              "--max-days", "200", "--method", "bezier", "--revs", "0", "--check-points", "40",
+              "--degree", "8", "--json")
+    assert res.exit_code == 1, res.output
+    assert "no feasible shape" in res.output or "infeasible" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_study_degree_json_rows():
+    res = runner.invoke(app, ["study", "degree", "earth", "mars", "--depart", "2029-02-01",
+                              "--degrees", "6:8:2", "--revs", "0", "--check-points", "40", "--json"])
+    assert res.exit_code == 0, res.output
+    rows = json.loads(res.output)["rows"]
+    assert [r["degree"] for r in rows] == [6, 8]
+    for r in rows:
+        assert 400.0 < r["tf_days"] < 700.0
+        # Feasibility is what the dense check says (degree 6 on 40 points sits right at it).
+        assert r["feasible"] == (r["max_violation"] <= 1e-3)
+        assert r["position_miss_km"] > 0.0 and r["iterations"] > 0
+    assert rows[1]["feasible"] and rows[1]["tf_days"] < rows[0]["tf_days"]

@@ -183,10 +183,12 @@ def transfer(
     verification.
     """
     from ..errors import InputError
-    from ..methods import make_method
+    from ..methods import DEFAULT_METHOD, make_method
     from ..problem import PointToPoint, Rendezvous
     from ..sail import make_sail
 
+    if (method or DEFAULT_METHOD).lower() == "direct" and (degree is not None or check_points is not None):
+        raise InputError("--degree / --check-points set the Bezier shape: use them with --method bezier or hybrid.")
     solver = make_method(method, segments=segments, revs=revs, degree=degree,
                          check_points=check_points, verbose=verbose)
     if problem_file is not None:
