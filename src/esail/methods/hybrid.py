@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from ..solution import Solution
 from ..units import TU_DAYS
-from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
+from .bezier import DEFAULT_DEGREE, Bezier
 from .direct import Direct, _better
 
 
@@ -27,6 +27,13 @@ mu ~ 30 at this near-optimal point and walks away from it first (Earth -> Mars: 
 iterations from the Bezier shape against 41 from the cubic guess); a monotone barrier from
 1e-4 keeps the warm start (26 iterations). Only the warm start uses them: the fallback's
 cold search runs with the direct method's own defaults."""
+
+
+HYBRID_CHECK_POINTS = 50
+"""Check points of the Bezier stage: its shape is only a warm start (the direct stage enforces
+the attainable set on its own mesh), and IPOPT's cost grows with the number of constraint rows
+(Earth -> Mars, n = 12: 43 iterations and 0.2 CPU-s at m = 50 against 69 and 1.0 at m = 150,
+for flight times 0.01 d apart)."""
 
 
 @dataclass
@@ -39,7 +46,7 @@ class Hybrid:
     """
 
     degree: int = DEFAULT_DEGREE
-    check_points: int = DEFAULT_CHECK_POINTS
+    check_points: int = HYBRID_CHECK_POINTS
     revs: int | None = None
     segments: int | None = None
     verbose: bool = False
