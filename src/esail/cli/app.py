@@ -256,6 +256,16 @@ def _print_summary(sol, paths) -> None:
         c.print(f"  wrote {name}: {path}")
 
 
+# Sweeps: each command lives in its own module (imports inside stay lazy).
+from .study import study_app  # noqa: E402
+from .survey import survey_app  # noqa: E402
+from .window import window as _window  # noqa: E402
+
+app.command("window")(_window)
+app.add_typer(study_app, name="study")
+app.add_typer(survey_app, name="survey")
+
+
 def main():  # console-script entry point
     app()
 

@@ -1,0 +1,152 @@
+"""``esail survey``: every (target, departure date, a_c) case into an SQLite store; resumable;
+local or on a Dask cluster."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+
+from .common import handle_errors, print_json
+
+survey_app = typer.Typer(
+    name="survey",
+    help="Surveys at scale: every (target, date, a_c) case into a resumable SQLite store.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@survey_app.command("run")
+@handle_errors
+def run(
+    targets: Optional[str] = typer.Option(None, "--targets", help="Comma-separated targets, e.g. mars,didymos,dionysus."),
+    catalog: Optional[str] = typer.Option(None, "--catalog", help="File of target names (one per line, or CSV with a 'name' column)."),
+    date_from: str = typer.Option(..., "--from", help="First departure date, YYYY-MM-DD (TDB)."),
+    date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
+    step: float = typer.Option(..., "--step", help="Days between departure dates."),
+    store_path: str = typer.Option(..., "--store", help="SQLite result store (created if missing; re-run to resume)."),
+    departure: str = typer.Option("earth", "--departure", help="Departure body."),
+    ac: str = typer.Option("1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated (e.g. 0.5,1)."),
+    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
+    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
+    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
+    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
+    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
+    chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every case a cold solve)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
+    retry_failed: bool = typer.Option(False, "--retry-failed", help="Re-solve cases stored as failed (not verified)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the run's counts as JSON."),
+):
+    """Solve every (target, date, a_c) case not yet in the store, writing each as it finishes.
+
+    Re-running the same command resumes: finished cases are skipped (failed ones are retried
+    only with --retry-failed). Exit codes: 0 every case finished (failed ones included, see
+    the counts), 2 bad input, 130 interrupted.
+    """
+    from ..errors import InputError
+    from ..sweeps.cases import count_cases, date_chains, date_grid, parse_float_list, parse_targets
+    from ..sweeps.runner import open_executor, run_chains
+    from ..sweeps.store import Store, check_path
+    from . import sweeping as sw
+
+    check_path(store_path)
+    names = parse_targets(targets, catalog)
+    acs = parse_float_list(ac, name="--ac", unit="mm/s^2")
+    tmpl = sw.template(departure, None, ac=acs[0], method=method, sail=kind, throttle=throttle,
+                       alpha_max=alpha_max, max_days=max_days, segments=segments)
+    same = [n for n in names if n == tmpl.departure]
+    if same:
+        raise InputError(f"--targets: {same[0]!r} is also the departure body; remove it or change --departure.")
+    dates = date_grid(date_from, date_to, step)
+    if chain < 1:
+        raise InputError(f"--chain {chain}: use at least 1 date per continuation chain.")
+    total = count_cases(names, acs, dates)
+    import time
+
+    t0 = time.perf_counter()
+    with Store(store_path) as store, open_executor(scheduler=scheduler, workers=workers) as ex:
+        if not json_out:
+            sw.stderr_console().print(f"survey: {total} cases ({len(names)} targets x {len(dates)} dates "
+                                      f"x {len(acs)} a_c) on {ex.description}; store {store_path}")
+        try:
+            with sw.CaseProgress(total, "survey", quiet=json_out) as prog:
+                stats = run_chains(date_chains(tmpl.replace(kind="survey"), names, acs, dates, chain),
+                                   store, ex, retry_failed=retry_failed, on_event=prog.event)
+        except KeyboardInterrupt:
+            sw.interrupted(store_path, "survey run")
+        wall = time.perf_counter() - t0
+        counts = store.counts()
+    out = {"cases": total, "this_run": stats, "store": counts, "wall_time_s": wall,
+           "cases_per_s": stats.get("finished", 0) / wall if wall > 0 else None, "store_path": store_path}
+    if json_out:
+        print_json(out)
+        return
+    from .common import console
+
+    console().print(
+        f"solved {stats.get('finished', 0)} cases in {wall:.1f} s ({out['cases_per_s'] or 0:.2f} cases/s), "
+        f"skipped {stats.get('skipped', 0)} already stored; store now: {counts['verified']} verified, "
+        f"{counts['unverified']} unverified, {counts['not_converged']} not converged, {counts['error']} errors "
+        f"of {counts['total']}.")
+
+
+@survey_app.command("export")
+@handle_errors
+def export(
+    store_path: str = typer.Argument(..., help="The survey's SQLite store."),
+    csv_path: Optional[str] = typer.Option(None, "--csv", help="Write the summary columns as CSV to this file."),
+    parquet_path: Optional[str] = typer.Option(None, "--parquet", help="Write them as Parquet (needs pyarrow: extra 'parquet')."),
+    solutions: bool = typer.Option(False, "--solutions", help="Include each case's full solution JSON."),
+):
+    """Export a store's rows (summary columns; --solutions adds the solution JSON)."""
+    from pathlib import Path
+
+    from ..errors import InputError
+    from ..sweeps.store import Store
+    from ..sweeps import export as ex
+
+    if (csv_path is None) == (parquet_path is None):
+        raise InputError("give one of --csv FILE or --parquet FILE.")
+    dest = Path(csv_path or parquet_path)
+    if not dest.resolve().parent.is_dir():
+        raise InputError(f"{'--csv' if csv_path else '--parquet'} {dest}: the directory {dest.resolve().parent} does not exist.")
+    if parquet_path is not None:
+        ex.require_pyarrow()
+    with Store(store_path, create=False, name="STORE") as store:
+        n = ex.to_csv(store, dest, solutions=solutions) if csv_path else ex.to_parquet(store, dest, solutions=solutions)
+    typer.echo(f"wrote {n} rows to {dest}")
+
+
+@survey_app.command("summary")
+@handle_errors
+def summary(
+    store_path: str = typer.Argument(..., help="The survey's SQLite store."),
+    json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
+):
+    """Best launch date per target and a_c (shortest verified flight), with case counts."""
+    from ..sweeps.store import Store
+
+    with Store(store_path, create=False, name="STORE") as store:
+        best = store.best_per_target()
+        counts = store.counts()
+    if json_out:
+        print_json({"best": best, "counts": counts})
+        return
+    from rich.table import Table
+
+    from .common import console
+
+    table = Table(title=f"Best window per target ({store_path}: {counts['total']} cases, {counts['verified']} verified)")
+    for col in ("departure", "target", "a_c (mm/s^2)", "method", "best departure (TDB)", "flight (d)",
+                "arrival (TDB)", "verified/cases", "dates"):
+        table.add_column(col)
+    for r in best:
+        table.add_row(r["departure"], r["target"], f"{r['ac_mm_s2']:g}", r["method"],
+                      (r["departure_tdb"] or "-")[:16], "-" if r["tf_days"] is None else f"{r['tf_days']:.2f}",
+                      (r["arrival_tdb"] or "-")[:10], f"{r['verified']}/{r['cases']}",
+                      f"{r['first_tdb'][:10]} .. {r['last_tdb'][:10]}")
+    console().print(table)

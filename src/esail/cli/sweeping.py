@@ -1,0 +1,186 @@
+"""What the window, study and survey commands share: the case template from the sail and
+method options, where cases run, the progress display, CSV output, interrupt handling."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import typer
+
+EXIT_INTERRUPTED = 130
+
+
+def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_days, segments):
+    """The case every sweep case is a variation of (validated now, before anything runs)."""
+    from ..ephemeris import get_body
+    from ..errors import InputError
+    from ..sail import make_sail
+    from ..sweeps.cases import Case, check_method
+
+    make_sail(sail, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)  # validates
+    if max_days is not None and not (max_days > 1):
+        raise InputError(f"--max-days {max_days!r}: the flight-time bound must be more than 1 day.")
+    if segments is not None and not (4 <= segments <= 5000):
+        raise InputError(f"--segments {segments!r}: use a whole number from 4 to 5000.")
+    departure = str(departure).strip().lower()
+    get_body(departure)
+    if target is not None:
+        target = str(target).strip().lower()
+        get_body(target)
+        if get_body(target).name == get_body(departure).name:
+            raise InputError(f"departure and target are both {get_body(target).name!r}: choose two different bodies.")
+    opts = tuple(sorted({"segments": segments}.items())) if segments is not None else ()
+    return Case(departure=departure, target=target or "", depart_et=0.0, ac_mm_s2=float(ac),
+                method=check_method(method), sail=str(sail).lower(), throttle=throttle,
+                alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts)
+
+
+def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
+    from ..errors import InputError
+
+    if out is None:
+        return None
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{name} {out}: exists and is not a directory.")
+    if not p.resolve().parent.is_dir():
+        raise InputError(f"{name} {out}: the parent directory {p.resolve().parent} does not exist.")
+    return p
+
+
+def stderr_console():
+    from rich.console import Console
+
+    return Console(stderr=True, highlight=False)
+
+
+class CaseProgress:
+    """Progress of a run of cases on stderr: a Rich bar with counts, failures and ETA on a
+    terminal, a plain line per case (at most one every few seconds for long runs) otherwise.
+
+    Cases already in the store are counted as skipped and taken off the total, so the ETA
+    reflects the cases actually being solved.
+    """
+
+    def __init__(self, total: int, label: str, *, quiet: bool = False):
+        self.total, self.label, self.quiet = total, label, quiet
+        self.done = self.failed = self.skipped = 0
+        self.t0 = time.monotonic()
+        self._last_line = 0.0
+        self.console = stderr_console()
+        self._bar = None
+
+    def __enter__(self):
+        if not self.quiet and self.console.is_terminal:
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeElapsedColumn, TimeRemainingColumn)
+
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("failed {task.fields[failed]}  skipped {task.fields[skipped]}"),
+                                 TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                                 console=self.console, transient=False)
+            self._bar.start()
+            self._task = self._bar.add_task(self.label, total=self.total, failed=0, skipped=0)
+        return self
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.stop()
+
+    def event(self, kind: str, row: dict) -> None:
+        if kind == "skip":
+            self.skipped += 1
+            if self._bar is not None:
+                self._bar.update(self._task, total=self.total - self.skipped, skipped=self.skipped)
+            return
+        if kind != "result":
+            return
+        self.done += 1
+        if row.get("status") != "verified":
+            self.failed += 1
+        if self._bar is not None:
+            self._bar.update(self._task, advance=1, failed=self.failed)
+            return
+        if self.quiet:
+            return
+        now = time.monotonic()
+        todo = self.total - self.skipped
+        if todo > 50 and now - self._last_line < 5.0 and self.done < todo:
+            return
+        self._last_line = now
+        rate = self.done / max(now - self.t0, 1e-9)
+        eta = (todo - self.done) / rate if rate > 0 else float("nan")
+        tf = row.get("tf_days")
+        self.console.print(
+            f"[{self.done}/{todo}] {row.get('target')} {str(row.get('depart_tdb'))[:10]} "
+            f"a_c {row.get('ac_mm_s2'):g}: {row.get('status')}"
+            + (f", {tf:.1f} d" if tf is not None else "")
+            + f"  (failed {self.failed}, skipped {self.skipped}, ETA {_hms(eta)})", soft_wrap=True)
+
+
+def _hms(seconds: float) -> str:
+    if seconds != seconds:
+        return "?"
+    s = int(round(seconds))
+    return f"{s // 3600:d}:{s % 3600 // 60:02d}:{s % 60:02d}"
+
+
+def interrupted(store_path: str | None, command: str) -> None:
+    where = f" in {store_path}" if store_path and store_path != ":memory:" else ""
+    sys.stderr.write(f"\ninterrupted: the finished cases are kept{where}; "
+                     f"re-run the same command to resume{'' if where else ' (use --out/--store to keep results)'}.\n")
+    raise typer.Exit(EXIT_INTERRUPTED)
+
+
+def write_csv(rows, path: Path, columns: list[str]) -> str:
+    """Rows (dicts) to CSV, atomically; floats with 10 significant digits."""
+    import csv
+    import io
+
+    from ..solution import atomic_write
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow(["" if r.get(c) is None else (f"{r[c]:.10g}" if isinstance(r.get(c), float) else r[c])
+                    for c in columns])
+    atomic_write(Path(path), buf.getvalue())
+    return str(path)
+
+
+def write_json(data, path: Path) -> str:
+    import json
+
+    from ..solution import atomic_write
+    from .common import _clean
+
+    atomic_write(Path(path), json.dumps(_clean(data), indent=1))
+    return str(path)
+
+
+def write_solution(row: dict, store, out: Path, *, report: bool) -> dict:
+    """Write the solution of a store row into ``out`` (solution.json, trajectory.csv, and the
+    report/plots when this esail's Solution can write them)."""
+    import inspect
+
+    from ..solution import Solution
+
+    text = store.solution_json(row["case_key"])
+    if not text:
+        return {}
+    sol = Solution.from_json(text)
+    params = inspect.signature(sol.write).parameters
+    if report and "report" in params:
+        return sol.write(out, report=True)
+    return sol.write(out)
+
+
+def report_supported() -> bool:
+    import inspect
+
+    from ..solution import Solution
+
+    return "report" in inspect.signature(Solution.write).parameters

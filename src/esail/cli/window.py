@@ -1,0 +1,132 @@
+"""``esail window``: the launch window of one transfer over a range of departure dates."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import typer
+
+from .common import handle_errors, print_json
+
+WINDOW_COLUMNS = ["kind", "depart_tdb", "departure_tdb", "arrival_tdb", "tf_days", "status",
+                  "position_miss_km", "velocity_miss_m_s", "iterations", "solve_time_s",
+                  "wall_time_s", "warm_start", "free_from_tdb", "free_to_tdb", "error"]
+
+
+@handle_errors
+def window(
+    departure: str = typer.Argument(..., help="Departure body (e.g. earth)."),
+    target: str = typer.Argument(..., help="Target body (e.g. mars, didymos)."),
+    date_from: str = typer.Option(..., "--from", help="First departure date, YYYY-MM-DD (TDB)."),
+    date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
+    step: float = typer.Option(10.0, "--step", help="Days between departure dates."),
+    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
+    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
+    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
+    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
+    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
+    refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
+    chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every date a cold solve)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
+    out: Optional[str] = typer.Option(None, "--out", help="Directory for window.csv, window.json, window.png, the store and best/."),
+    report: bool = typer.Option(False, "--report", help="Also write the best solution's report (needs --out)."),
+    retry_failed: bool = typer.Option(False, "--retry-failed", help="Re-solve dates that failed in an earlier run of this --out."),
+    json_out: bool = typer.Option(False, "--json", help="Print the window as JSON."),
+):
+    """Launch window: flight time against departure date, each date warm-started from its neighbour.
+
+    The best local minima are then refined with the departure epoch free (within one step).
+
+    Exit codes: 0 a verified best date, 1 no date verified, 2 bad input, 130 interrupted.
+    """
+    from ..errors import InputError
+    from ..sweeps.cases import date_grid
+    from ..sweeps.runner import open_executor
+    from ..sweeps.store import Store
+    from ..sweeps.window import window as run_window
+    from . import sweeping as sw
+
+    tmpl = sw.template(departure, target, ac=ac, method=method, sail=kind, throttle=throttle,
+                       alpha_max=alpha_max, max_days=max_days, segments=segments)
+    dates = date_grid(date_from, date_to, step)
+    if refine < 0:
+        raise InputError(f"--refine {refine}: give 0 (off) or a positive number of minima to refine.")
+    if chain < 1:
+        raise InputError(f"--chain {chain}: use at least 1 date per continuation chain.")
+    out_dir = sw.check_out_dir(out)
+    if report and out_dir is None:
+        raise InputError("--report writes into the output directory: add --out DIR.")
+    if report and not sw.report_supported():
+        raise InputError("--report: this esail cannot write solution reports (the plots extra's report module is missing).")
+    if out_dir is not None:
+        out_dir.mkdir(exist_ok=True)
+    store_path = str(out_dir / "window.sqlite") if out_dir is not None else ":memory:"
+    store = Store(store_path, name="--out")
+    with store:
+        try:
+            with open_executor(scheduler=scheduler, workers=workers) as ex, \
+                    sw.CaseProgress(len(dates), f"{tmpl.departure}->{tmpl.target}", quiet=json_out) as prog:
+                result = run_window(tmpl, dates, store, ex, step_days=step,
+                                    refine_count=refine, chain_length=chain, retry_failed=retry_failed,
+                                    on_event=prog.event)
+        except KeyboardInterrupt:
+            sw.interrupted(store_path if out_dir is not None else None, "window")
+        result["case"] = tmpl.to_dict() | {"depart_tdb": None, "depart_et": None}
+        files = {}
+        if out_dir is not None:
+            rows = result["grid"] + [r for r in result["refined"] if r]
+            files["csv"] = sw.write_csv(rows, out_dir / "window.csv", WINDOW_COLUMNS)
+            files["store"] = store_path
+            try:
+                from ..sweeps.plots import window_figure
+
+                files["plot"] = window_figure(result, out_dir / "window.png",
+                                              title=f"{tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2")
+            except InputError as exc:
+                result["notes"].append(str(exc))
+            if result["best"] is not None:
+                paths = sw.write_solution(result["best"], store, out_dir / "best", report=report)
+                files.update({f"best_{k}": v for k, v in paths.items()})
+            result["files"] = files
+            files["json"] = sw.write_json(result, out_dir / "window.json")
+    if json_out:
+        print_json(result)
+    else:
+        _print(result, tmpl, ac)
+    if result["best"] is None:
+        raise typer.Exit(1)
+
+
+def _print(result: dict, tmpl, ac: float) -> None:
+    from rich.table import Table
+
+    from .common import console
+
+    c = console()
+    w = result["window"]
+    table = Table(title=f"Launch window {tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2 "
+                        f"({w['from_tdb'][:10]} .. {w['to_tdb'][:10]}, every {w['step_days']:g} d)")
+    for col in ("departure (TDB)", "flight (d)", "arrival (TDB)", "status", "miss (km)", "miss (m/s)", "start"):
+        table.add_column(col, justify="right" if col.endswith(")") and "TDB" not in col else "left")
+    best = result["best"]
+    rows = [(r, False) for r in result["grid"]] + [(r, True) for r in result["refined"] if r]
+    rows.sort(key=lambda p: p[0]["departure_tdb"] or p[0]["depart_tdb"])
+    for r, refined in rows:
+        mark = best is not None and r["case_key"] == best["case_key"]
+        fmt = (lambda x, f: "" if x is None else format(x, f))
+        table.add_row(
+            ((r["departure_tdb"] or r["depart_tdb"])[:16 if refined else 10]) + (" *free" if refined else ""),
+            fmt(r["tf_days"], ".2f"), (r["arrival_tdb"] or "")[:10], r["status"],
+            fmt(r["position_miss_km"], ".2f"), fmt(r["velocity_miss_m_s"], ".4f"),
+            r["warm_start"] or "", style="bold green" if mark else None)
+    c.print(table)
+    for note in result["notes"]:
+        c.print(f"[yellow]note: {note}[/]")
+    if best is not None:
+        c.print(f"[bold]best departure {best['departure_tdb']} TDB: flight {best['tf_days']:.2f} days "
+                f"({best['tf_days'] / 365.25:.3f} years), arrival {best['arrival_tdb']} TDB[/]")
+    for k, v in result.get("files", {}).items():
+        c.print(f"  wrote {k}: {v}")

@@ -1,0 +1,96 @@
+"""Launch windows: scan departure dates by continuation, then refine the best with the
+departure epoch free inside the NLP.
+
+1. Scan: the dates ``from .. to`` every ``step`` days, in chains of consecutive dates (each
+   case warm-started from its neighbour; each chain starts with a cold solve).
+2. Refine: the best few local minima of the verified flight times, each re-solved with the
+   departure epoch free inside [date - step, date + step] (clipped to the window),
+   warm-started from the grid solution (``Rendezvous(depart_between=...)``). A refined point
+   is never worse than the grid point it started from, up to the solver tolerance, since the
+   grid point is feasible for it.
+
+Every case goes through :func:`esail.sweeps.runner.run_chains`, so a window can run on a
+Dask cluster and resumes from its store like a survey.
+"""
+
+from __future__ import annotations
+
+from ..epochs import et_to_iso
+from ..units import DAY_S
+from .cases import DEFAULT_CHAIN_LENGTH, Case, date_chains
+from .runner import Chain, run_chains, supports_free_departure
+
+DEFAULT_REFINE = 3
+
+
+def local_minima(rows: list[dict]) -> list[dict]:
+    """Verified grid rows (in date order) whose flight time is no longer than either verified
+    neighbour's, shortest first."""
+    ok = [r for r in rows if r["status"] == "verified" and r["tf_days"] is not None]
+    out = []
+    for i, r in enumerate(ok):
+        left = ok[i - 1]["tf_days"] if i > 0 else float("inf")
+        right = ok[i + 1]["tf_days"] if i + 1 < len(ok) else float("inf")
+        if r["tf_days"] <= left and r["tf_days"] <= right:
+            out.append(r)
+    return sorted(out, key=lambda r: r["tf_days"])
+
+
+def scan(template: Case, dates: list[float], store, executor, *, chain_length: int = DEFAULT_CHAIN_LENGTH,
+         policy: str = "fallback", retry_failed: bool = False, on_event=None) -> list[dict]:
+    """Solve every grid date; return the grid rows in date order (store summary columns)."""
+    template = template.replace(kind="window", depart_between=None)
+    run_chains(date_chains(template, [template.target], [template.ac_mm_s2], dates, chain_length),
+               store, executor, policy=policy, retry_failed=retry_failed, on_event=on_event)
+    keys = [template.replace(depart_et=float(et)).key() for et in dates]
+    return [store.row(k) for k in keys]
+
+
+def refine(template: Case, grid: list[dict], window: tuple[float, float], step_days: float, store,
+           executor, *, count: int = DEFAULT_REFINE, retry_failed: bool = False,
+           on_event=None) -> list[dict]:
+    """Re-solve the ``count`` best local minima of ``grid`` with a free departure epoch inside
+    [date - step, date + step] clipped to ``window`` (TDB s past J2000). Returns their rows."""
+    if count <= 0 or not supports_free_departure():
+        return []
+    lo_w, hi_w = window
+    chains, keys = [], []
+    for r in local_minima(grid)[:count]:
+        et = float(r["depart_et"])
+        lo, hi = max(lo_w, et - step_days * DAY_S), min(hi_w, et + step_days * DAY_S)
+        if hi <= lo:
+            continue
+        case = template.replace(kind="refine", depart_et=et, depart_between=(lo, hi))
+        chains.append(Chain([case], warm_key=r["case_key"]))
+        keys.append(case.key())
+    run_chains(chains, store, executor, policy="fallback", retry_failed=retry_failed, on_event=on_event)
+    return [store.row(k) for k in keys]
+
+
+def best_row(*groups) -> dict | None:
+    """The verified row with the shortest flight across the given row lists."""
+    rows = [r for g in groups for r in g if r and r["status"] == "verified" and r["tf_days"] is not None]
+    return min(rows, key=lambda r: r["tf_days"]) if rows else None
+
+
+def window(template: Case, dates: list[float], store, executor, *, step_days: float,
+           refine_count: int = DEFAULT_REFINE, chain_length: int = DEFAULT_CHAIN_LENGTH,
+           retry_failed: bool = False, on_event=None) -> dict:
+    """Scan then refine. Returns {"grid", "refined", "best", "notes"} (rows are dicts)."""
+    grid = scan(template, dates, store, executor, chain_length=chain_length,
+                retry_failed=retry_failed, on_event=on_event)
+    notes = []
+    refined = []
+    if refine_count > 0:
+        if supports_free_departure():
+            refined = refine(template, grid, (dates[0], dates[-1]), step_days, store, executor,
+                             count=refine_count, retry_failed=retry_failed, on_event=on_event)
+        else:
+            notes.append("free-departure refinement skipped: this esail's Rendezvous has no "
+                         "depart_between (the grid optimum is reported)")
+    best = best_row(grid, refined)
+    if best is None:
+        notes.append("no date in the window gave a verified solution")
+    return {"grid": grid, "refined": refined, "best": best, "notes": notes,
+            "window": {"from_tdb": et_to_iso(dates[0]), "to_tdb": et_to_iso(dates[-1]),
+                       "step_days": step_days, "dates": len(dates)}}
