@@ -35,6 +35,7 @@ def ac_command(
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
+    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
     workers: Optional[int] = typer.Option(1, "--workers", help="Worker processes (default 1: the a_c values are one continuation chain)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for study.csv, study.json, study.png and the store."),
@@ -48,19 +49,20 @@ def ac_command(
     from ..epochs import et_to_iso, parse_epoch
     from ..errors import InputError
     from ..sweeps.cases import parse_float_list
-    from ..sweeps.runner import open_executor
+    from ..sweeps.runner import check_executor_args, open_executor
     from ..sweeps.store import Store
     from ..sweeps.studies import ac_study
     from . import sweeping as sw
 
     acs = parse_float_list(ac, name="--ac", unit="mm/s^2")
     tmpl = sw.template(departure, target, ac=acs[0], method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+    check_executor_args(scheduler, workers)
     et = parse_epoch(depart, name="--depart")
     tmpl = tmpl.replace(depart_et=et)
     for a in acs:  # every a_c must make a valid sail before anything runs
         sw.template(departure, target, ac=a, method=method, sail=kind, throttle=throttle,
-                    alpha_max=alpha_max, max_days=max_days, segments=segments)
+                    alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
     out_dir = sw.check_out_dir(out)
     if out_dir is not None:
         out_dir.mkdir(exist_ok=True)

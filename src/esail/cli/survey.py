@@ -35,6 +35,7 @@ def run(
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
+    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
     chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every case a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
@@ -49,7 +50,7 @@ def run(
     """
     from ..errors import InputError
     from ..sweeps.cases import count_cases, date_chains, date_grid, parse_float_list, parse_targets
-    from ..sweeps.runner import open_executor, run_chains
+    from ..sweeps.runner import check_executor_args, open_executor, run_chains
     from ..sweeps.store import Store, check_path
     from . import sweeping as sw
 
@@ -57,7 +58,8 @@ def run(
     names = parse_targets(targets, catalog)
     acs = parse_float_list(ac, name="--ac", unit="mm/s^2")
     tmpl = sw.template(departure, None, ac=acs[0], method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+    check_executor_args(scheduler, workers)
     same = [n for n in names if n == tmpl.departure]
     if same:
         raise InputError(f"--targets: {same[0]!r} is also the departure body; remove it or change --departure.")
@@ -140,13 +142,13 @@ def summary(
 
     from .common import console
 
-    table = Table(title=f"Best window per target ({store_path}: {counts['total']} cases, {counts['verified']} verified)")
-    for col in ("departure", "target", "a_c (mm/s^2)", "method", "best departure (TDB)", "flight (d)",
-                "arrival (TDB)", "verified/cases", "dates"):
-        table.add_column(col)
+    table = Table(title=f"Best departure per target ({store_path}: {counts['total']} cases, {counts['verified']} verified)")
+    for col in ("transfer", "a_c", "method", "departure", "tf (d)", "arrival", "verified"):
+        table.add_column(col, no_wrap=True, justify="right" if col in ("a_c", "tf (d)", "verified") else "left")
     for r in best:
-        table.add_row(r["departure"], r["target"], f"{r['ac_mm_s2']:g}", r["method"],
-                      (r["departure_tdb"] or "-")[:16], "-" if r["tf_days"] is None else f"{r['tf_days']:.2f}",
-                      (r["arrival_tdb"] or "-")[:10], f"{r['verified']}/{r['cases']}",
-                      f"{r['first_tdb'][:10]} .. {r['last_tdb'][:10]}")
+        table.add_row(f"{r['departure']}->{r['target']}", f"{r['ac_mm_s2']:g}", r["method"],
+                      (r["departure_tdb"] or "-")[:10], "-" if r["tf_days"] is None else f"{r['tf_days']:.2f}",
+                      (r["arrival_tdb"] or "-")[:10], f"{r['verified']}/{r['cases']}")
+    table.caption = "a_c in mm/s^2, dates TDB; departures scanned: " + ", ".join(
+        sorted({f"{r['first_tdb'][:10]}..{r['last_tdb'][:10]}" for r in best}))
     console().print(table)

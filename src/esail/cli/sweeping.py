@@ -12,7 +12,8 @@ import typer
 EXIT_INTERRUPTED = 130
 
 
-def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_days, segments):
+def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_days, segments,
+             candidates=None):
     """The case every sweep case is a variation of (validated now, before anything runs)."""
     from ..ephemeris import get_body
     from ..errors import InputError
@@ -24,6 +25,8 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
         raise InputError(f"--max-days {max_days!r}: the flight-time bound must be more than 1 day.")
     if segments is not None and not (4 <= segments <= 5000):
         raise InputError(f"--segments {segments!r}: use a whole number from 4 to 5000.")
+    if candidates is not None and not (1 <= candidates <= 10):
+        raise InputError(f"--candidates {candidates!r}: try 1 to 10 initial guesses per cold solve.")
     departure = str(departure).strip().lower()
     get_body(departure)
     if target is not None:
@@ -31,7 +34,8 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
         get_body(target)
         if get_body(target).name == get_body(departure).name:
             raise InputError(f"departure and target are both {get_body(target).name!r}: choose two different bodies.")
-    opts = tuple(sorted({"segments": segments}.items())) if segments is not None else ()
+    opts = tuple(sorted((k, v) for k, v in {"segments": segments, "candidates": candidates}.items()
+                        if v is not None))
     return Case(departure=departure, target=target or "", depart_et=0.0, ac_mm_s2=float(ac),
                 method=check_method(method), sail=str(sail).lower(), throttle=throttle,
                 alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts)

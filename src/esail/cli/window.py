@@ -27,6 +27,7 @@ def window(
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
+    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
     refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
     chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every date a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
@@ -44,13 +45,14 @@ def window(
     """
     from ..errors import InputError
     from ..sweeps.cases import date_grid
-    from ..sweeps.runner import open_executor
+    from ..sweeps.runner import check_executor_args, open_executor
     from ..sweeps.store import Store
     from ..sweeps.window import window as run_window
     from . import sweeping as sw
 
     tmpl = sw.template(departure, target, ac=ac, method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+    check_executor_args(scheduler, workers)
     dates = date_grid(date_from, date_to, step)
     if refine < 0:
         raise InputError(f"--refine {refine}: give 0 (off) or a positive number of minima to refine.")
@@ -109,7 +111,7 @@ def _print(result: dict, tmpl, ac: float) -> None:
     w = result["window"]
     table = Table(title=f"Launch window {tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2 "
                         f"({w['from_tdb'][:10]} .. {w['to_tdb'][:10]}, every {w['step_days']:g} d)")
-    for col in ("departure (TDB)", "flight (d)", "arrival (TDB)", "status", "miss (km)", "miss (m/s)", "start"):
+    for col in ("departure", "tf (d)", "arrival", "status", "miss (km)", "miss (m/s)", "start"):
         table.add_column(col, justify="right" if col.endswith(")") and "TDB" not in col else "left")
     best = result["best"]
     rows = [(r, False) for r in result["grid"]] + [(r, True) for r in result["refined"] if r]

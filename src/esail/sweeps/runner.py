@@ -74,8 +74,21 @@ def _rank(sol):
     return (0 if sol.verified else 1 if sol.converged else 2, sol.tf)
 
 
-def _interrupted(sol) -> bool:
-    return "user_requested_stop" in str(sol.solver_status).lower()
+_INTERRUPT = {"requested": False}
+
+
+def _interrupted() -> bool:
+    """Whether Ctrl-C was pressed during an in-process solve. CasADi turns a SIGINT inside
+    IPOPT into a failed solve (NonIpopt_Exception_Thrown), which must not be stored as the
+    case's result; the handler of :class:`InlineExecutor` records it here."""
+    return _INTERRUPT["requested"]
+
+
+def _on_sigint(signum, frame):
+    if not _INTERRUPT["requested"]:
+        sys.stderr.write("\ninterrupt: stopping after the case being solved (press Ctrl-C again to stop now)\n")
+    _INTERRUPT["requested"] = True
+    raise KeyboardInterrupt
 
 
 def solve_with_policy(problem, method, warm, policy: str = "fallback"):
@@ -86,13 +99,11 @@ def solve_with_policy(problem, method, warm, policy: str = "fallback"):
     if warm is None or policy == "cold" or not hasattr(method, "solve_from_solution"):
         return method.solve(problem), "cold"
     first = method.solve_from_solution(problem, warm, max_iter=min(WARM_MAX_ITER, method.max_iter))
-    if _interrupted(first):
+    if _interrupted():
         raise KeyboardInterrupt
     if policy == "fallback" and first.verified:
         return first, "previous"
     second = method.solve(problem)
-    if _interrupted(second):
-        raise KeyboardInterrupt
     return (first, "previous") if _rank(first) <= _rank(second) else (second, "previous+cold")
 
 
@@ -108,7 +119,7 @@ def solve_case(case: Case, warm_json: str | None = None, policy: str = "fallback
         method = build_method(case)
         warm = Solution.from_json(warm_json) if warm_json else None
         sol, how = solve_with_policy(problem, method, warm, policy)
-        if _interrupted(sol):
+        if _interrupted():
             raise KeyboardInterrupt
         row.update(solution_row(sol))
         row["warm_start"] = how
@@ -174,8 +185,16 @@ class InlineExecutor(_Context):
     description = "this process (serial)"
 
     def __init__(self):
+        import signal
+        import threading
+
         self._queue = collections.deque()
         self._n = 0
+        self._old = None
+        _INTERRUPT["requested"] = False
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            self._old = signal.signal(signal.SIGINT, _on_sigint)
 
     def submit(self, fn, *args):
         self._n += 1
@@ -184,10 +203,18 @@ class InlineExecutor(_Context):
 
     def next_completed(self):
         token, fn, args = self._queue.popleft()
-        return token, fn(*args)
+        row = fn(*args)
+        if _interrupted():  # the result may be a solve cut short by Ctrl-C: do not keep it
+            raise KeyboardInterrupt
+        return token, row
 
     def close(self):
+        import signal
+
         self._queue.clear()
+        if self._old is not None:
+            signal.signal(signal.SIGINT, self._old)
+            self._old = None
 
 
 class DaskExecutor(_Context):
@@ -233,7 +260,7 @@ class DaskExecutor(_Context):
             self.client = Client(self.cluster, set_as_default=False)
             self.slots = n
             self.description = f"local Dask cluster ({n} worker processes, 1 thread each)"
-        self._ac = as_completed()
+        self._ac = as_completed(loop=self.client.loop)
         self._tokens = {}
 
     def submit(self, fn, *args):
@@ -268,15 +295,23 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def check_executor_args(scheduler: str | None = None, workers: int | None = None) -> None:
+    """Validate --scheduler and --workers before anything is created."""
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise InputError(f"--workers {workers!r}: use a whole number of worker processes, at least 1.")
+    if scheduler is not None:
+        if workers is not None and workers != 1:
+            raise InputError("--workers sizes a local cluster; with --scheduler the cluster's own workers run the cases.")
+        if not str(scheduler).startswith(("tcp://", "tls://", "ws://", "wss://", "inproc://", "ucx://")):
+            raise InputError(f"--scheduler {scheduler!r}: give the scheduler's address as tcp://HOST:PORT.")
+
+
 def open_executor(scheduler: str | None = None, workers: int | None = None):
     """Choose where cases run. ``workers=1`` without a scheduler: this process. Otherwise a
     Dask cluster (local with ``workers`` processes, default one per core, or ``scheduler``).
     Without Dask installed and no explicit choice, fall back to this process."""
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise InputError(f"--workers {workers!r}: use a whole number of worker processes, at least 1.")
+    check_executor_args(scheduler, workers)
     if scheduler is not None:
-        if not str(scheduler).startswith(("tcp://", "tls://", "ws://", "wss://", "inproc://", "ucx://")):
-            raise InputError(f"--scheduler {scheduler!r}: give the scheduler's address as tcp://HOST:PORT.")
         return DaskExecutor(scheduler=scheduler)
     n = workers or default_workers()
     if n == 1:
@@ -311,12 +346,14 @@ class _Active:
 
 
 def run_chains(chains, store, executor, *, policy: str = "fallback", retry_failed: bool = False,
-               in_flight: int | None = None, on_event=None) -> dict:
+               force: bool = False, in_flight: int | None = None, on_event=None) -> dict:
     """Solve every case of every chain not already in ``store``, writing each result as it
     arrives (the caller closes ``executor``; use it as a context manager). ``on_event(kind, row)``: kind in {"skip", "submit", "result"}. Returns counts.
 
     Resume rule: a case with a row in the store is skipped; with ``retry_failed`` only
-    verified rows are skipped and the others solved again.
+    verified rows are skipped and the others solved again. ``force``: solve every case again,
+    keeping a stored verified result unless the new one is a verified, shorter flight (and
+    warm-starting the chain's next case from whichever is kept).
     """
     if policy not in POLICIES:
         raise InputError(f"policy={policy!r}: choose one of {', '.join(POLICIES)}.")
@@ -330,7 +367,7 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
         while state.i < len(state.cases):
             case = state.cases[state.i]
             key = case.key()
-            status = store.status(key)
+            status = None if force else store.status(key)
             if status is not None and (status == "verified" or not retry_failed):
                 stats["skipped"] += 1
                 if status == "verified":
@@ -360,11 +397,13 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
         case = state.cases[state.i]
         if row.pop("_lost", False):  # the worker died: keep the case's identity
             row = {**case_row(case), **row}
-        store.record(row)
+        written = store.record(row, keep_better=force)
         stats["finished"] += 1
         stats[row["status"]] += 1
         emit("result", row)
-        if row["status"] == "verified":
+        if not written:
+            state.warm_json, state.warm_key = None, row["case_key"]
+        elif row["status"] == "verified":
             state.warm_json, state.warm_key = row.get("solution_json"), None
         state.i += 1
         advance(state)

@@ -116,8 +116,19 @@ class Store:
         db.execute("PRAGMA synchronous=NORMAL")
 
     # -------------------------------------------------------------- writing (parent only)
-    def record(self, result: dict) -> None:
-        """Insert or replace one case's result in one transaction; ``attempts`` counts runs."""
+    def record(self, result: dict, *, keep_better: bool = False) -> bool:
+        """Insert or replace one case's result in one transaction; ``attempts`` counts runs.
+
+        ``keep_better``: a verified row is only replaced by a verified, shorter flight.
+        Returns whether the row was written.
+        """
+        if keep_better:
+            old = self.db.execute("SELECT status, tf_days FROM results WHERE case_key=?",
+                                  (result["case_key"],)).fetchone()
+            if old is not None and old[0] == "verified" and not (
+                    result.get("status") == "verified" and result["tf_days"] < old[1]):
+                self.db.execute("UPDATE results SET attempts=attempts + 1 WHERE case_key=?", (result["case_key"],))
+                return False
         row = {c: result.get(c) for c, _ in COLUMNS}
         row["finished_utc"] = row["finished_utc"] or _utc_now()
         names = [c for c, _ in COLUMNS if c != "attempts"]
@@ -126,6 +137,7 @@ class Store:
                f"VALUES ({', '.join('?' * len(names))}, 1) "
                f"ON CONFLICT(case_key) DO UPDATE SET {sets}, attempts=results.attempts + 1")
         self.db.execute(sql, [row[c] for c in names])  # autocommit: one transaction
+        return True
 
     # -------------------------------------------------------------- reading
     def status(self, key: str) -> str | None:
@@ -141,7 +153,7 @@ class Store:
         r = cur.fetchone()
         return None if r is None else dict(r)
 
-    def rows(self, where: str = "", params=(), *, solutions: bool = False, order: str = "target, ac_mm_s2, depart_et"):
+    def rows(self, where: str = "", params=(), *, solutions: bool = False, order: str = "departure, target, ac_mm_s2, method, depart_et, case_key"):
         """Iterate rows as dicts (a cursor: memory stays flat for any store size)."""
         cols = SUMMARY_COLUMNS + (["solution_json"] if solutions else [])
         sql = f"SELECT {', '.join(cols)} FROM results {('WHERE ' + where) if where else ''} ORDER BY {order}"

@@ -3,7 +3,13 @@ departure epoch free inside the NLP.
 
 1. Scan: the dates ``from .. to`` every ``step`` days, in chains of consecutive dates (each
    case warm-started from its neighbour; each chain starts with a cold solve).
-2. Refine: the best few local minima of the verified flight times, each re-solved with the
+2. Repair (free throttle only): with coasting allowed, leaving earlier can always arrive as
+   early as leaving later (coast along the departure body's orbit, which a zero-excess start
+   shares, then fly the later transfer). So the earliest arrival cannot decrease with the
+   departure date, and a date whose arrival is later than a later date's is a worse local
+   optimum (or a failed solve). Those dates are solved again, latest first, each warm-started
+   from its later neighbour; a stored result is only replaced by a shorter verified flight.
+3. Refine: the best few local minima of the verified flight times, each re-solved with the
    departure epoch free inside [date - step, date + step] (clipped to the window),
    warm-started from the grid solution (``Rendezvous(depart_between=...)``). A refined point
    is never worse than the grid point it started from, up to the solver tolerance, since the
@@ -37,13 +43,62 @@ def local_minima(rows: list[dict]) -> list[dict]:
 
 
 def scan(template: Case, dates: list[float], store, executor, *, chain_length: int = DEFAULT_CHAIN_LENGTH,
-         policy: str = "fallback", retry_failed: bool = False, on_event=None) -> list[dict]:
-    """Solve every grid date; return the grid rows in date order (store summary columns)."""
+         policy: str = "fallback", retry_failed: bool = False, repair: bool = True,
+         on_event=None) -> list[dict]:
+    """Solve every grid date (then repair dominated dates, see the module docstring); return
+    the grid rows in date order (store summary columns)."""
     template = template.replace(kind="window", depart_between=None)
     run_chains(date_chains(template, [template.target], [template.ac_mm_s2], dates, chain_length),
                store, executor, policy=policy, retry_failed=retry_failed, on_event=on_event)
     keys = [template.replace(depart_et=float(et)).key() for et in dates]
-    return [store.row(k) for k in keys]
+    rows = [store.row(k) for k in keys]
+    if repair and template.throttle == "free":
+        chains = repair_chains(template, dates, rows)
+        if chains:
+            run_chains(chains, store, executor, policy="fallback", force=True, on_event=on_event)
+            rows = [store.row(k) for k in keys]
+    return rows
+
+
+ARRIVAL_SLACK_DAYS = 1.0
+"""A date counts as dominated when it arrives this much later than a later departure does."""
+
+
+def dominated(rows: list[dict]) -> list[int]:
+    """Indices (date order) of rows that are not verified, or arrive later than some later
+    departure's verified arrival, with a verified later date to start a repair from."""
+    out = []
+    earliest_later = float("inf")  # earliest verified arrival (TDB s) among later departures
+    for i in range(len(rows) - 1, -1, -1):
+        r = rows[i]
+        if r["status"] == "verified" and r["tf_days"] is not None:
+            arrival = float(r["depart_et"]) + r["tf_days"] * DAY_S
+            if arrival > earliest_later + ARRIVAL_SLACK_DAYS * DAY_S:
+                out.append(i)
+            earliest_later = min(earliest_later, arrival)
+        elif earliest_later < float("inf"):
+            out.append(i)
+    return sorted(out)
+
+
+def repair_chains(template: Case, dates: list[float], rows: list[dict]) -> list[Chain]:
+    """Runs of dominated dates, each a chain solved latest first from the next later date."""
+    bad = set(dominated(rows))
+    chains = []
+    i = len(rows) - 1
+    while i >= 0:
+        if i in bad:
+            j = i
+            while j - 1 in bad:
+                j -= 1
+            cases = [template.replace(kind="repair", depart_et=float(dates[k])) for k in range(i, j - 1, -1)]
+            # the nearest later verified date starts it (one exists by construction)
+            start = next(rows[k]["case_key"] for k in range(i + 1, len(rows)) if rows[k]["status"] == "verified")
+            chains.append(Chain(cases, warm_key=start))
+            i = j - 1
+        else:
+            i -= 1
+    return chains
 
 
 def refine(template: Case, grid: list[dict], window: tuple[float, float], step_days: float, store,
