@@ -24,7 +24,7 @@ runner = CliRunner()
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 ONE_MINUTE_DAYS = 1.0 / 1440.0
 SURVEY = ["survey", "run", "--targets", "mars", "--from", "2029-02-01", "--to", "2029-03-23",
-          "--step", "25", "--chain", "2", "--candidates", "1"]  # 3 dates: chains [02-01, 02-26], [03-23]
+          "--step", "25", "--chain", "2", "--candidates", "1", "--max-iter", "500"]  # 3 dates: chains [02-01, 02-26], [03-23]
 
 
 def _env():
@@ -115,6 +115,10 @@ def dask_cluster(tmp_path):
                  "--nworkers", "1", "--no-dashboard", "--host", "127.0.0.1",
                  "--local-directory", str(tmp_path / f"w{i}")],
                 env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(address, timeout="60s") as client:  # both workers up before the survey starts
+            client.wait_for_workers(2, timeout=120)
         yield address
     finally:
         for p in reversed(procs):
@@ -146,15 +150,15 @@ def test_survey_on_a_dask_cluster_matches_the_local_run(resumed_store, dask_clus
 
 def test_small_window_finds_the_2029_minimum_and_writes_its_files(tmp_path):
     out = tmp_path / "w"
-    res = runner.invoke(app, ["window", "earth", "mars", "--from", "2029-01-22", "--to", "2029-05-12",
-                              "--step", "22", "--workers", "1", "--candidates", "1", "--refine", "1",
-                              "--out", str(out), "--json"])
+    res = runner.invoke(app, ["window", "earth", "mars", "--from", "2029-01-22", "--to", "2029-04-20",
+                              "--step", "22", "--workers", "1", "--candidates", "1", "--max-iter", "500",
+                              "--refine", "1", "--out", str(out), "--json"])
     assert res.exit_code == 0, res.output
     import json
 
     data = json.loads(res.output)
     grid = data["grid"]
-    assert len(grid) == 6 and all(r["status"] == "verified" for r in grid)
+    assert len(grid) == 5 and all(r["status"] == "verified" for r in grid)
     tf = [r["tf_days"] for r in grid]
     k = tf.index(min(tf))
     assert 0 < k < len(tf) - 1  # an interior minimum

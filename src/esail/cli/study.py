@@ -36,6 +36,7 @@ def ac_command(
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
     candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
     workers: Optional[int] = typer.Option(1, "--workers", help="Worker processes (default 1: the a_c values are one continuation chain)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for study.csv, study.json, study.png and the store."),
@@ -56,13 +57,13 @@ def ac_command(
 
     acs = parse_float_list(ac, name="--ac", unit="mm/s^2")
     tmpl = sw.template(departure, target, ac=acs[0], method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
     et = parse_epoch(depart, name="--depart")
     tmpl = tmpl.replace(depart_et=et)
     for a in acs:  # every a_c must make a valid sail before anything runs
         sw.template(departure, target, ac=a, method=method, sail=kind, throttle=throttle,
-                    alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+                    alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     out_dir = sw.check_out_dir(out)
     if out_dir is not None:
         out_dir.mkdir(exist_ok=True)

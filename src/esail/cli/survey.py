@@ -29,13 +29,14 @@ def run(
     store_path: str = typer.Option(..., "--store", help="SQLite result store (created if missing; re-run to resume)."),
     departure: str = typer.Option("earth", "--departure", help="Departure body."),
     ac: str = typer.Option("1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated (e.g. 0.5,1)."),
-    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    method: str = typer.Option("direct", "--method", help="Solution methods, comma-separated: direct."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
     candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
     chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every case a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
@@ -57,8 +58,11 @@ def run(
     check_path(store_path)
     names = parse_targets(targets, catalog)
     acs = parse_float_list(ac, name="--ac", unit="mm/s^2")
-    tmpl = sw.template(departure, None, ac=acs[0], method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+    from ..sweeps.cases import check_method
+
+    methods = list(dict.fromkeys(check_method(m) for m in method.split(",") if m.strip())) or [check_method("")]
+    tmpl = sw.template(departure, None, ac=acs[0], method=methods[0], sail=kind, throttle=throttle,
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
     same = [n for n in names if n == tmpl.departure]
     if same:
@@ -66,17 +70,17 @@ def run(
     dates = date_grid(date_from, date_to, step)
     if chain < 1:
         raise InputError(f"--chain {chain}: use at least 1 date per continuation chain.")
-    total = count_cases(names, acs, dates)
+    total = count_cases(names, acs, dates, methods)
     import time
 
     t0 = time.perf_counter()
     with Store(store_path) as store, open_executor(scheduler=scheduler, workers=workers) as ex:
         if not json_out:
             sw.stderr_console().print(f"survey: {total} cases ({len(names)} targets x {len(dates)} dates "
-                                      f"x {len(acs)} a_c) on {ex.description}; store {store_path}")
+                                      f"x {len(acs)} a_c x {len(methods)} methods) on {ex.description}; store {store_path}")
         try:
             with sw.CaseProgress(total, "survey", quiet=json_out) as prog:
-                stats = run_chains(date_chains(tmpl.replace(kind="survey"), names, acs, dates, chain),
+                stats = run_chains(date_chains(tmpl.replace(kind="survey"), names, acs, dates, chain, methods),
                                    store, ex, retry_failed=retry_failed, on_event=prog.event)
         except KeyboardInterrupt:
             sw.interrupted(store_path, "survey run")

@@ -13,7 +13,7 @@ EXIT_INTERRUPTED = 130
 
 
 def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_days, segments,
-             candidates=None):
+             candidates=None, max_iter=None):
     """The case every sweep case is a variation of (validated now, before anything runs)."""
     from ..ephemeris import get_body
     from ..errors import InputError
@@ -27,6 +27,8 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
         raise InputError(f"--segments {segments!r}: use a whole number from 4 to 5000.")
     if candidates is not None and not (1 <= candidates <= 10):
         raise InputError(f"--candidates {candidates!r}: try 1 to 10 initial guesses per cold solve.")
+    if max_iter is not None and not (10 <= max_iter <= 100000):
+        raise InputError(f"--max-iter {max_iter!r}: give IPOPT 10 to 100000 iterations per solve.")
     departure = str(departure).strip().lower()
     get_body(departure)
     if target is not None:
@@ -34,7 +36,8 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
         get_body(target)
         if get_body(target).name == get_body(departure).name:
             raise InputError(f"departure and target are both {get_body(target).name!r}: choose two different bodies.")
-    opts = tuple(sorted((k, v) for k, v in {"segments": segments, "candidates": candidates}.items()
+    opts = tuple(sorted((k, v) for k, v in {"segments": segments, "candidates": candidates,
+                                                    "max_iter": max_iter}.items()
                         if v is not None))
     return Case(departure=departure, target=target or "", depart_et=0.0, ac_mm_s2=float(ac),
                 method=check_method(method), sail=str(sail).lower(), throttle=throttle,
@@ -104,8 +107,10 @@ class CaseProgress:
         self.done += 1
         if row.get("status") != "verified":
             self.failed += 1
+        if self.done + self.skipped > self.total:  # repair and refinement cases come on top
+            self.total = self.done + self.skipped
         if self._bar is not None:
-            self._bar.update(self._task, advance=1, failed=self.failed)
+            self._bar.update(self._task, advance=1, failed=self.failed, total=self.total - self.skipped)
             return
         if self.quiet:
             return

@@ -28,6 +28,7 @@ def window(
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
     segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
     candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
+    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
     refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
     chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every date a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
@@ -51,7 +52,7 @@ def window(
     from . import sweeping as sw
 
     tmpl = sw.template(departure, target, ac=ac, method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
     dates = date_grid(date_from, date_to, step)
     if refine < 0:

@@ -173,8 +173,9 @@ def check_method(method: str) -> str:
 
 
 # ---------------------------------------------------------------------- chains
-def date_chains(template: Case, targets, acs, dates, chain_length: int = DEFAULT_CHAIN_LENGTH):
-    """Yield chains (lists of cases) over consecutive dates for every (target, a_c).
+def date_chains(template: Case, targets, acs, dates, chain_length: int = DEFAULT_CHAIN_LENGTH,
+                methods=None):
+    """Yield chains (lists of cases) over consecutive dates for every (target, a_c, method).
 
     ``chain_length`` = 1 turns continuation off (every case a cold solve). Lazy: a survey
     of any size is generated chain by chain.
@@ -183,10 +184,11 @@ def date_chains(template: Case, targets, acs, dates, chain_length: int = DEFAULT
         raise InputError(f"--chain {chain_length!r}: use at least 1 date per continuation chain.")
     for target in targets:
         for ac in acs:
-            for i in range(0, len(dates), chain_length):
-                yield [template.replace(target=target, ac_mm_s2=float(ac), depart_et=float(et))
-                       for et in dates[i:i + chain_length]]
+            for method in (methods or [template.method]):
+                for i in range(0, len(dates), chain_length):
+                    yield [template.replace(target=target, ac_mm_s2=float(ac), method=method, depart_et=float(et))
+                           for et in dates[i:i + chain_length]]
 
 
-def count_cases(targets, acs, dates) -> int:
-    return len(targets) * len(acs) * len(dates)
+def count_cases(targets, acs, dates, methods=None) -> int:
+    return len(targets) * len(acs) * len(dates) * len(methods or [None])
