@@ -27,6 +27,7 @@ def main():
     ap.add_argument("--step", type=float, default=5.0)
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--refine", type=int, default=3)
+    ap.add_argument("--store", default=None, help="SQLite file per run (suffix -wN); default in memory")
     args = ap.parse_args()
     dates = date_grid(args.start, args.stop, args.step)
     tmpl = template("earth", "mars", ac=1.0, method="direct", sail="esail", throttle="free",
@@ -45,15 +46,18 @@ def main():
                 counts["repair"] += row.get("kind") == "repair"
 
         t0 = time.perf_counter()
-        with Store(":memory:") as store, open_executor(workers=n) as ex:
+        path = ":memory:" if args.store is None else f"{args.store}-w{n}.sqlite"
+        with Store(path) as store, open_executor(workers=n) as ex:
             res = window(tmpl, dates, store, ex, step_days=args.step, refine_count=args.refine, on_event=event)
         wall = time.perf_counter() - t0
         grid = res["grid"]
+        per_case = sum(r["wall_time_s"] or 0.0 for r in grid) / max(len(grid), 1)
         ok = sum(r["status"] == "verified" for r in grid)
         best = res["best"] or {}
         print(f"{n:7d} {wall:9.1f} {counts['result'] / wall:8.2f} {ok:8d} {len(grid) - ok:6d} "
               f"{counts['repair']:8d} {str(best.get('departure_tdb'))[:16]:>15} "
-              f"{best.get('tf_days', float('nan')):8.2f}  {' '.join(f'{x:.2f}' for x in os.getloadavg())}",
+              f"{best.get('tf_days', float('nan')):8.2f}  {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+              f"  (mean {per_case:.1f} s per grid case on its worker)",
               flush=True)
         for note in res["notes"]:
             print(f"        note: {note}")
