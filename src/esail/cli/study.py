@@ -105,9 +105,9 @@ def _print(result: dict) -> None:
     fmt = (lambda x, f: "" if x is None else format(x, f))
     table = Table(title=f"Flight time against a_c: {result['departure']} -> {result['target']}, "
                         f"depart {result['depart_tdb'][:10]} ({result['sail']})")
-    for col in ("a_c (mm/s^2)", "flight (d)", "change (d)", "per +0.1 (d)", "arrival (TDB)", "status",
-                "miss (km)", "start"):
-        table.add_column(col, justify="right" if col.endswith(")") and "TDB" not in col else "left")
+    for col in ("a_c", "tf (d)", "change", "per +0.1", "arrival", "status", "miss (km)", "start"):
+        table.add_column(col, no_wrap=True, justify="left" if col in ("arrival", "status", "start") else "right")
+    table.caption = "a_c in mm/s^2; changes in days (per +0.1 mm/s^2 of a_c); dates TDB"
     for r in result["rows"]:
         table.add_row(f"{r['ac_mm_s2']:g}", fmt(r["tf_days"], ".1f"), fmt(r["delta_tf_days"], "+.1f"),
                       fmt(r["delta_tf_per_0p1_days"], "+.1f"), (r["arrival_tdb"] or "")[:10], r["status"],

@@ -1,7 +1,8 @@
 """Parameter studies: flight time against one parameter, by continuation.
 
 :func:`ac_study`: one departure date, several characteristic accelerations. The a_c values
-form one chain in increasing order; each is warm-started from the previous one's solution
+form one chain in *decreasing* order (from the shortest, easiest transfer towards the slow
+ones, where cold guesses fail most); each is warm-started from the previous one's solution
 *and* solved from the method's own guesses, and the better verified solution is kept
 (policy "both"): lowering a_c can add a revolution, which continuation alone cannot find.
 """
@@ -18,7 +19,7 @@ def ac_study(template: Case, acs: list[float], store, executor, *, policy: str =
     ``delta_tf_days`` (change from the previous a_c) and ``delta_tf_per_0p1_days``."""
     acs = sorted(float(a) for a in acs)
     cases = [template.replace(kind="study", ac_mm_s2=a) for a in acs]
-    run_chains([Chain(cases)], store, executor, policy=policy, retry_failed=retry_failed,
+    run_chains([Chain(cases[::-1])], store, executor, policy=policy, retry_failed=retry_failed,
                on_event=on_event)
     rows = [store.row(c.key()) for c in cases]
     prev = None
