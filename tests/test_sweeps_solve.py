@@ -204,8 +204,8 @@ def test_ac_study_reproduces_the_steep_low_ac_gain(tmp_path):
 
     res = runner.invoke(app, ["study", "ac", "earth", "mars", "--depart", "2029-03-13",
                               "--ac", "0.5,0.6,1.0,1.1", "--json"])
-    assert res.exit_code == 0, res.output
     rows = {r["ac_mm_s2"]: r for r in json.loads(res.output)["rows"]}
+    assert all(r["status"] == "verified" for r in rows.values()), rows
     low = rows[0.5]["tf_days"] - rows[0.6]["tf_days"]
     high = rows[1.0]["tf_days"] - rows[1.1]["tf_days"]
     assert low > 0 and high > 0

@@ -105,13 +105,13 @@ def _print(result: dict) -> None:
     fmt = (lambda x, f: "" if x is None else format(x, f))
     table = Table(title=f"Flight time against a_c: {result['departure']} -> {result['target']}, "
                         f"depart {result['depart_tdb'][:10]} ({result['sail']})")
-    for col in ("a_c", "tf (d)", "change", "per +0.1", "arrival", "status", "miss (km)", "start"):
+    for col in ("a_c", "tf (d)", "change", "per +0.1", "arrival", "status", "miss (km)"):
         table.add_column(col, no_wrap=True, justify="left" if col in ("arrival", "status", "start") else "right")
     table.caption = "a_c in mm/s^2; changes in days (per +0.1 mm/s^2 of a_c); dates TDB"
     for r in result["rows"]:
         table.add_row(f"{r['ac_mm_s2']:g}", fmt(r["tf_days"], ".1f"), fmt(r["delta_tf_days"], "+.1f"),
-                      fmt(r["delta_tf_per_0p1_days"], "+.1f"), (r["arrival_tdb"] or "")[:10], r["status"],
-                      fmt(r["position_miss_km"], ".2f"), r["warm_start"] or "")
+                      fmt(r["delta_tf_per_0p1_days"], "+.1f"), (r["arrival_tdb"] or "")[:10], r["status"].replace("_", " "),
+                      fmt(r["position_miss_km"], ".2f"))
     c = console()
     c.print(table)
     for k, v in result.get("files", {}).items():
