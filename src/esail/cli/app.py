@@ -311,9 +311,14 @@ from .report import report as _report  # noqa: E402  (typer and the standard lib
 
 app.command("report")(_report)
 
-from .study import study_app  # noqa: E402  (sub-app: its commands import their machinery lazily)
+# Sweeps and studies: each command lives in its own module (imports inside stay lazy).
+from .study import study_app  # noqa: E402
+from .survey import survey_app  # noqa: E402
+from .window import window as _window  # noqa: E402
 
+app.command("window")(_window)
 app.add_typer(study_app, name="study")
+app.add_typer(survey_app, name="survey")
 
 
 def main():  # console-script entry point
