@@ -86,16 +86,14 @@ class Direct:
         tried = []
         sols = []
         budget = self.max_iter
-        limits = None
         for i, cand in enumerate(cands):
             # Verification (a DOP853 re-integration) waits until a candidate could be kept.
-            sol = self.solve_from_shape(problem, cand, max_iter=budget, extra_options=limits, verify=False)
+            sol = self.solve_from_shape(problem, cand, max_iter=budget, verify=False)
             if i == 0 and sol.converged:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
-                # needs many times the iterations (or the time) of the natural one is a far
-                # worse optimum.
+                # needs many times the iterations of the natural one is a far worse optimum.
+                # (An iteration budget, not a time limit: results must not depend on the load.)
                 budget = min(self.max_iter, max(60, 2 * sol.iterations))
-                limits = {"max_wall_time": max(5.0, 3.0 * sol.solve_time_s)}
             sols.append(sol)
         refined = []
         best = self._refine_best(problem, sols, refined)
