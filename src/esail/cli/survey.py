@@ -29,7 +29,7 @@ def run(
     store_path: str = typer.Option(..., "--store", help="SQLite result store (created if missing; re-run to resume)."),
     departure: str = typer.Option("earth", "--departure", help="Departure body."),
     ac: str = typer.Option("1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated (e.g. 0.5,1)."),
-    method: str = typer.Option("direct", "--method", help="Solution methods, comma-separated: direct."),
+    method: str = typer.Option("direct", "--method", help="Solution methods, comma-separated: direct (continuation between dates), hybrid, bezier."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),

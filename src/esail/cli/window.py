@@ -21,7 +21,7 @@ def window(
     date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
     step: float = typer.Option(10.0, "--step", help="Days between departure dates."),
     ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
-    method: str = typer.Option("direct", "--method", help="Solution method: direct."),
+    method: str = typer.Option("direct", "--method", help="Solution method: direct (warm-started from the neighbouring case), hybrid or bezier."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),

@@ -17,7 +17,7 @@ from .direct import Direct
 from .hybrid import Hybrid
 
 METHODS = {"direct": Direct, "bezier": Bezier, "hybrid": Hybrid}
-DEFAULT_METHOD = "direct"
+DEFAULT_METHOD = "hybrid"
 
 
 def make_method(name: str | None = None, **settings):
