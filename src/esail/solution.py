@@ -66,6 +66,17 @@ class Solution:
         return self.departure_et + self.tf * TU_S
 
     @property
+    def sweep_revolutions(self) -> float:
+        """Heliocentric azimuth swept in the ecliptic plane, in revolutions (from the nodes).
+
+        Unlike ``info["revs"]`` (the revolution count of the initial guess that led here),
+        this is what the solution itself flies.
+        """
+        x = np.asarray(self.x_nodes)
+        theta = np.unwrap(np.arctan2(x[:, 1], x[:, 0]))
+        return float((theta[-1] - theta[0]) / (2.0 * np.pi))
+
+    @property
     def verified(self) -> bool:
         return bool(self.verification and self.verification.get("passed"))
 
@@ -118,6 +129,7 @@ class Solution:
             "solve_time_s": self.solve_time_s,
             "tf_days": self.tf_days,
             "tf_years": self.tf_days / JULIAN_YEAR_DAYS,
+            "sweep_revolutions": self.sweep_revolutions,
             "departure_tdb": et_to_iso(self.departure_et),
             "arrival_tdb": et_to_iso(self.arrival_et),
             "frame": "ECLIPJ2000",

@@ -268,7 +268,8 @@ def _summary(sol) -> dict:
 
 def _method_line(sol) -> str:
     name = sol.method["name"]
-    line = f"{name}, {sol.info.get('segments')} segments, revs {sol.info.get('revs')}"
+    line = (f"{name}, {sol.info.get('segments')} segments, {sol.sweep_revolutions:.2f} revolutions "
+            f"flown (guess: {sol.info.get('revs')} whole)")
     if name == "bezier":
         f = sol.info.get("feasibility", {})
         line += (f", degree {sol.method['degree']}, {sol.method['check_points']} check points; "
