@@ -168,14 +168,12 @@ def test_small_window_finds_the_2029_minimum_and_writes_its_files(tmp_path):
     assert 460 < min(tf) < 490  # days; study: 476 d for an unstated date at 1 mm/s^2
     best = data["best"]
     assert best["tf_days"] <= min(tf) + ONE_MINUTE_DAYS
-    if supports_free_departure():
-        ref = [r for r in data["refined"] if r]
-        assert ref and ref[0]["status"] == "verified"
-        assert ref[0]["tf_days"] <= min(tf) + ONE_MINUTE_DAYS  # never worse than the grid point
-        lo, hi = grid[k - 1]["depart_tdb"], grid[k + 1]["depart_tdb"]
-        assert lo <= ref[0]["departure_tdb"] <= hi
-    else:
-        assert any("refinement skipped" in n for n in data["notes"])
+    assert supports_free_departure()
+    ref = [r for r in data["refined"] if r]
+    assert ref and ref[0]["status"] == "verified"
+    assert ref[0]["tf_days"] <= min(tf) + ONE_MINUTE_DAYS  # never worse than the grid point
+    lo, hi = grid[k - 1]["depart_tdb"], grid[k + 1]["depart_tdb"]
+    assert lo <= ref[0]["departure_tdb"] <= hi
     for name in ("window.csv", "window.json", "window.png", "window.sqlite", "best/solution.json"):
         assert (out / name).exists(), name
 
@@ -193,9 +191,7 @@ def test_window_over_one_synodic_period_has_one_clear_minimum(tmp_path):
     tf = [r["tf_days"] for r in ok]
     minima = [i for i in range(1, len(tf) - 1) if tf[i] <= tf[i - 1] and tf[i] <= tf[i + 1]]
     assert len(minima) == 1, tf
-    if supports_free_departure():
-        best_grid = min(tf)
-        assert data["best"]["tf_days"] <= best_grid + ONE_MINUTE_DAYS
+    assert data["best"]["tf_days"] <= min(tf) + ONE_MINUTE_DAYS
 
 
 @pytest.mark.slow
