@@ -206,3 +206,6 @@ def test_ac_study_reproduces_the_steep_low_ac_gain(tmp_path):
     high = rows[1.0]["tf_days"] - rows[1.1]["tf_days"]
     assert low > 0 and high > 0
     assert low > 5 * high  # the study: ~400 d against ~13 d (different, unstated launch date)
+    # Measured with the default (hybrid) method: 0.5 -> 1114.8 d, 0.6 -> 608.0 d (-507 d);
+    # 1.0 -> 476.0 d, 1.1 -> 463.4 d (-12.5 d). The direct method's guesses find only a
+    # 4037 d family at 0.5 mm/s^2.

@@ -30,7 +30,7 @@ def ac_command(
     target: str = typer.Argument(..., help="Target body (e.g. mars)."),
     depart: str = typer.Option(..., "--depart", help="Departure date, YYYY-MM-DD (TDB)."),
     ac: str = typer.Option("0.5,0.6,0.8,1.0,1.1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated."),
-    method: str = typer.Option("direct", "--method", help="Solution method: direct (warm-started from the neighbouring case), hybrid or bezier."),
+    method: str = typer.Option("hybrid", "--method", help="Solution method: hybrid (default: a fresh Bezier shape per a_c), direct (warm-started from the neighbouring a_c) or bezier."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
