@@ -86,8 +86,7 @@ class Rendezvous:
                 raise InputError(
                     f"depart_between (--depart-between): {et_to_iso(lo, seconds=False)} is not before "
                     f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
-            if not lo <= self.et0 <= hi:
-                self.et0 = min(max(self.et0, lo), hi)
+            self.et0 = min(max(self.et0, lo), hi)  # the first guess, inside the interval
             self.window_et = (lo, hi)
         self.dep_body = get_body(self.departure)
         if self.elements is not None:
@@ -195,7 +194,7 @@ class Rendezvous:
             "elements": self.elements,
             "depart_between_tdb": [et_to_iso(e) for e in self.window_et] if self.window_et else None,
             # The interval a free departure was optimised over (record only; this problem is fixed).
-            "depart_window_tdb": [et_to_iso(e) for e in getattr(self, "depart_window", None) or ()] or None,
+            "depart_window_tdb": [et_to_iso(e) for e in self.depart_window or ()] or None,
             **self.sail.to_dict(),
         }
 

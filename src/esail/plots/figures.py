@@ -69,6 +69,16 @@ def _shade_coasts(ax, d: PlotData, threshold: float = 0.01):
                    label="coast" if k == 0 else None)
 
 
+def _finish_time_panels(fig, axs, d: PlotData, what: str):
+    """The shared finish of the stacked time-history figures: grid, coast shading, titles."""
+    for ax in axs:
+        ax.grid(alpha=0.3)
+        _shade_coasts(ax, d)
+    fig.align_ylabels(axs)
+    _title(fig, d, what)
+    return fig
+
+
 def _title(fig, d: PlotData, what: str):
     fig.suptitle(f"{what}: {d.title}\n{d.sail_text}; flight {d.tf_days:.1f} days",
                  fontsize=10)
@@ -182,12 +192,7 @@ def controls(source, *, figsize=FIGSIZE):
     axs[2].set_ylim(-190, 190)
     axs[2].set_yticks([-180, -90, 0, 90, 180])
     axs[2].set_xlabel("time from departure [days]")
-    for ax in axs:
-        ax.grid(alpha=0.3)
-        _shade_coasts(ax, d)
-    fig.align_ylabels(axs)
-    _title(fig, d, "Controls (RTN)")
-    return fig
+    return _finish_time_panels(fig, axs, d, "Controls (RTN)")
 
 
 def states(source, *, figsize=FIGSIZE):
@@ -209,12 +214,7 @@ def states(source, *, figsize=FIGSIZE):
     axs[2].set_ylabel("speed [km/s]")
     axs[2].legend(fontsize=7, loc="best", ncol=3)
     axs[2].set_xlabel("time from departure [days]")
-    for ax in axs:
-        ax.grid(alpha=0.3)
-        _shade_coasts(ax, d)
-    fig.align_ylabels(axs)
-    _title(fig, d, "States (heliocentric ECLIPJ2000)")
-    return fig
+    return _finish_time_panels(fig, axs, d, "States (heliocentric ECLIPJ2000)")
 
 
 def thrust(source, *, figsize=FIGSIZE):
@@ -236,12 +236,7 @@ def thrust(source, *, figsize=FIGSIZE):
     axs[1].set_ylabel("a_R, a_T, a_N [mm/s^2]")
     axs[1].set_xlabel("time from departure [days]")
     axs[1].legend(fontsize=7, loc="best", ncol=3)
-    for ax in axs:
-        ax.grid(alpha=0.3)
-        _shade_coasts(ax, d)
-    fig.align_ylabels(axs)
-    _title(fig, d, "Thrust")
-    return fig
+    return _finish_time_panels(fig, axs, d, "Thrust")
 
 
 def force_bubble(source, *, figsize=(6.0, 6.0)):
