@@ -32,6 +32,10 @@ DEFAULT_MAX_DAYS = 7300.0
 """Default upper bound on the flight time: 20 years (clipped to the ephemeris span)."""
 MIN_TF_DAYS = 1.0
 
+NLP_EPOCH_BLOCK_DAYS = 4 * 365.25
+"""Ephemeris fits inside NLPs cover whole blocks of this many days (see
+:meth:`Rendezvous.epoch_functions`)."""
+
 
 def _check_max_days(max_days):
     if max_days is None:
@@ -161,6 +165,42 @@ class Rendezvous:
         t = ca.SX.sym("t")
         return ca.Function("arrival", [t], [fit(self.et0 + t * TU_S)])
 
+    def epoch_functions(self):
+        """Ephemerides for NLPs that take the epoch as a parameter, shared by nearby problems.
+
+        Returns ``(key, arrival, departure)``: CasADi Functions of the epoch in TU past J2000
+        (TDB) -> state [r; v] (canonical) of the target and (with a free departure epoch,
+        else None) of the departure body. Their fits cover whole blocks of
+        ``NLP_EPOCH_BLOCK_DAYS`` around this problem's span (clipped to the ephemerides'),
+        so problems whose dates lie close together (a launch window, a survey) get the same
+        Functions, and ``key`` (hashable) says when: one NLP then serves them all.
+        """
+        import casadi as ca
+
+        block = NLP_EPOCH_BLOCK_DAYS * DAY_S
+        lo, hi = self._span()
+        lo_b, hi_b = math.floor(lo / block) * block, math.ceil(hi / block) * block
+
+        def fitted(body, lo, hi):
+            lo_c, hi_c = max(lo, body.span[0]), min(hi, body.span[1])
+            fit = body.casadi_state(lo_c, hi_c)
+            t = ca.SX.sym("t")
+            return (body.name, body.source, lo_c, hi_c), ca.Function("state", [t], [fit(t * TU_S)])
+
+        key_a, arrival = fitted(self.tgt_body, lo_b, hi_b)
+        key, departure = (key_a,), None
+        if self.window_et is not None:
+            w_lo, w_hi = self.window_et
+            key_d, departure = fitted(self.dep_body, math.floor(w_lo / block) * block - DAY_S,
+                                      math.ceil(w_hi / block) * block + DAY_S)
+            key = (key_a, key_d)
+        return key, arrival, departure
+
+    @property
+    def epoch_tu(self) -> float:
+        """The departure epoch (the first guess, with a free departure) in TU past J2000."""
+        return self.et0 / TU_S
+
     def departure_function(self):
         """CasADi Function: departure shift from ``et0`` (TU) -> departure state (canonical)."""
         import casadi as ca
@@ -256,6 +296,16 @@ class PointToPoint:
 
         t = ca.SX.sym("t")
         return ca.Function("arrival", [t], [ca.DM(np.concatenate([self.rf, self.vf])) + 0 * t])
+
+    def epoch_functions(self):
+        """As :meth:`Rendezvous.epoch_functions`: a fixed target state, whatever the epoch."""
+        import casadi as ca
+
+        state = np.concatenate([self.rf, self.vf])
+        t = ca.SX.sym("t")
+        return ("fixed", tuple(state)), ca.Function("state", [t], [ca.DM(state) + 0 * t]), None
+
+    epoch_tu = 0.0
 
     def label(self) -> str:
         return self.name

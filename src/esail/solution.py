@@ -21,7 +21,7 @@ import numpy as np
 
 from . import __version__
 from .epochs import et_to_iso
-from .units import AU_KM, DAY_S, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
+from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
 
 SCHEMA_VERSION = 1
 CSV_COLUMNS = ["t_days", "x_km", "y_km", "z_km", "vx_km_s", "vy_km_s", "vz_km_s",
@@ -46,6 +46,10 @@ class Solution:
     d_raw: np.ndarray | None = None
     verification: dict | None = None
     info: dict = field(default_factory=dict)
+    nlp_point: dict | None = None
+    """The solver's own final point, for an exact warm restart of the same NLP: the direct
+    method's {"segments", "degree", "free_departure", "x", "lam_x", "lam_g"} (arrays of
+    floats: variables and multipliers, canonical units). None for other methods."""
 
     # ---------------------------------------------------------------- derived
     @property
@@ -142,6 +146,7 @@ class Solution:
                 "t_tu": self.t_nodes, "x_canonical": self.x_nodes,
                 "kappa": self.kappa, "pitch_rad": self.pitch, "clock_rad": self.clock,
                 "kappa_raw": self.kappa_raw, "d_raw": self.d_raw,
+                "nlp_point": _pack_point(self.nlp_point),
             },
         })
 
@@ -174,6 +179,7 @@ class Solution:
             d_raw=opt("d_raw"),
             verification=data.get("verification"),
             info=data.get("info", {}),
+            nlp_point=_unpack_point(raw.get("nlp_point")),
         )
 
     @classmethod
@@ -267,3 +273,23 @@ def default_file_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+def _pack_point(point: dict | None) -> dict | None:
+    """An NLP point for JSON: its arrays as base64 of little-endian float64 (exact, compact)."""
+    if point is None:
+        return None
+    import base64
+
+    return {k: ({"float64_le_base64": base64.b64encode(np.asarray(v, dtype="<f8").tobytes()).decode("ascii")}
+                if isinstance(v, np.ndarray) else v) for k, v in point.items()}
+
+
+def _unpack_point(data: dict | None) -> dict | None:
+    if data is None:
+        return None
+    import base64
+
+    return {k: (np.frombuffer(base64.b64decode(v["float64_le_base64"]), dtype="<f8").copy()
+                if isinstance(v, dict) else v) for k, v in data.items()}
+

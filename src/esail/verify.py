@@ -76,20 +76,48 @@ def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
     return (np.array(out), samples) if dense else np.array(out)
 
 
+def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
+                           rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL):
+    """The path from ``x0`` and, per segment, the solver's node ``nodes[k]`` propagated alone.
+
+    Both run through DOP853 together, one 12-state integration per segment (half the calls of
+    two separate passes). Returns the (N+1, 6) path states at the nodes and the (N, 6) end
+    states of the segments restarted from the solver's nodes (their differences from
+    ``nodes[1:]`` are the transcription's defects).
+    """
+    from scipy.integrate import solve_ivp
+
+    pair = rhs_function(sail).map(2)
+    x = np.asarray(x0, dtype=float)
+    path, ends = [x.copy()], []
+    for k in range(len(t_nodes) - 1):
+        dk = sail.d_from_angles(pitch[k], clock[k])
+        kk = float(kappa[k])
+
+        def rhs(_t, y, kk=kk, dk=dk):
+            return np.asarray(pair(y.reshape(2, 6).T, kk, dk)).T.ravel()
+
+        y0 = np.concatenate([x, np.asarray(nodes[k], dtype=float)])
+        sol = solve_ivp(rhs, (t_nodes[k], t_nodes[k + 1]), y0, method="DOP853", rtol=rtol, atol=atol)
+        x = sol.y[:6, -1]
+        path.append(x.copy())
+        ends.append(sol.y[6:, -1].copy())
+    return np.array(path), np.array(ends)
+
+
 def verify(solution, problem) -> dict:
     """Re-integrate ``solution``'s controls for ``problem`` and measure how well it holds."""
     sail = problem.sail
     t = np.asarray(solution.t_nodes)
     r0, v0 = problem.departure_state()
     x0 = np.concatenate([r0, v0])
-    path = propagate_segments(sail, x0, t, solution.kappa, solution.pitch, solution.clock)
     nodes = np.asarray(solution.x_nodes)
-    defects = propagate_segments(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
-                                 restart=nodes)
+    path, ends = propagate_with_defects(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
+                                        nodes)
     rf, vf = problem.arrival_state(t[-1])
     pos_miss = float(np.linalg.norm(path[-1, :3] - rf) * AU_KM)
     vel_miss = float(np.linalg.norm(path[-1, 3:] - vf) * VU_KM_S * 1e3)
-    seg_defect = float(np.max(np.linalg.norm(defects[1:, :3] - nodes[1:, :3], axis=1)) * AU_KM)
+    seg_defect = float(np.max(np.linalg.norm(ends[:, :3] - nodes[1:, :3], axis=1)) * AU_KM)
     violation = 0.0
     if solution.d_raw is not None:
         for k in range(len(t) - 1):

@@ -18,7 +18,9 @@ Why this transcription (see docs/direct.md for the measurements):
 from __future__ import annotations
 
 import math
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -195,24 +197,49 @@ class Direct:
     def solve_from_solution(self, problem, previous: Solution, max_iter=None) -> Solution:
         """Continuation: warm-start from an earlier solution (e.g. a neighbouring launch date).
 
-        The previous node states and controls are interpolated onto this method's mesh in
-        the Sundman variable s; the departure and arrival are re-imposed by the NLP.
+        When ``previous`` is a direct solution of the same NLP structure (same mesh and
+        collocation degree, departure fixed or free alike), IPOPT restarts from its exact final
+        point, multipliers included (Earth -> Mars, ten dates 5 days apart: 19 iterations a
+        date instead of 67). Otherwise its node states and controls are interpolated onto this
+        method's mesh in the Sundman variable s, and the departure and arrival are re-imposed
+        by the NLP.
         """
-        x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
         # A primal warm start: start IPOPT close to the guess rather than pushed inside the bounds.
         warm = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9}
+        point = previous.nlp_point
+        n_seg = self.segments or len(previous.kappa)
+        if (point is not None and point.get("segments") == n_seg and point.get("degree") == self.degree
+                and point.get("free_departure") == (problem.depart_offset_bounds is not None)):
+            sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm)
+            sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution (exact point)"})
+            return sol
+        x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
         sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
                                     extra_options=warm)
         sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution"})
         return sol
 
+    def solve_from_point(self, problem, point: dict, max_iter=None, extra_options=None) -> Solution:
+        """Solve from an NLP point (``Solution.nlp_point``) of the same structure."""
+        n_pts = point["segments"] * (self.degree + 1) + 1
+        x = np.asarray(point["x"], dtype=float)
+        states = x[: NX * n_pts].reshape((n_pts, NX))
+        controls = x[NX * n_pts: NX * n_pts + 4 * point["segments"]].reshape((-1, 4))
+        return self.solve_from_guess(problem, states, controls, float(x[NX * n_pts + 4 * point["segments"]]),
+                                     max_iter=max_iter, extra_options=extra_options,
+                                     multipliers=(point["lam_x"], point["lam_g"]),
+                                     departure_shift=((point["departure_et"] - problem.et0) / TU_S
+                                                      if point["free_departure"] else 0.0))
+
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
-                         extra_options=None, verify=True) -> Solution:
-        """Solve from node states (N+1, 7), controls (N, 4) = (kappa, d) and Sundman constant."""
+                         extra_options=None, verify=True, multipliers=None,
+                         departure_shift=0.0) -> Solution:
+        """Solve from mesh-point states (N (degree+1) + 1, 7), controls (N, 4) = (kappa, d), the
+        Sundman constant and (optionally) IPOPT's multipliers (lam_x, lam_g) and, with a free
+        departure, the departure shift (TU)."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
-        nlp = _build(problem, n_seg, self.degree)
         opts = {
             "ipopt.print_level": 5 if self.verbose else 0,
             "print_time": False,
@@ -223,18 +250,17 @@ class Direct:
             "ipopt.acceptable_iter": 0,
             "ipopt.mu_strategy": "adaptive",
             "ipopt.mu_oracle": "loqo",
-                    }
+        }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
-        import casadi as ca
-
-        solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
+        solver, nlp = _solver(problem, n_seg, self.degree, opts)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u_guess.T.ravel(order="F"), [c_guess]])
         free_departure = problem.depart_offset_bounds is not None
         if free_departure:
-            w0 = np.append(w0, 0.0)
+            w0 = np.append(w0, departure_shift)
+        start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         build_s = time.perf_counter() - t_build
         t_solve = time.perf_counter()
-        res = solver(x0=w0, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
+        res = solver(x0=w0, p=nlp["p"], lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"], **start)
         solve_s = time.perf_counter() - t_solve
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
@@ -248,6 +274,9 @@ class Direct:
             et_opt = problem.et0 + float(w[-1]) * TU_S
             problem = problem.at_departure(et_opt)
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
+        sol.nlp_point = {"segments": n_seg, "degree": self.degree, "free_departure": free_departure,
+                         "departure_et": et_opt if free_departure else problem.et0, "x": w, "lam_x": np.asarray(res["lam_x"]).ravel(),
+                         "lam_g": np.asarray(res["lam_g"]).ravel()}
         if free_departure:
             sol.info["departure_et"] = et_opt
             sol.info["departure_shift_days"] = float(w[-1]) * TU_DAYS
@@ -358,17 +387,29 @@ def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
     return xs, u_prev[idx].copy(), c
 
 
-def _build(problem, n_seg: int, degree: int) -> dict:
-    """The NLP (Legendre-Gauss collocation in s) as CasADi SX expressions with its bounds.
+def _nlp_key(problem, fit_key, n_seg: int, degree: int) -> tuple:
+    """Everything :func:`_symbolic`'s expressions depend on."""
+    free_departure = problem.depart_offset_bounds is not None
+    return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None)
+
+
+def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
+    """The NLP's expressions; ``ephemerides`` = (arrival, departure) from ``epoch_functions``.
 
     Variables, in order: for each segment its start node and ``degree`` collocation states
-    (7 each), then the final node; the controls (kappa, d) of each segment; the Sundman c.
+    (7 each), then the final node; the controls (kappa, d) of each segment; the Sundman c;
+    with a free departure, the departure shift (TU). The parameter is the departure epoch in
+    TU past J2000, so one NLP (and one IPOPT instance, :func:`_solver`) serves every
+    departure date whose ephemeris fits it shares (a launch window, a survey). Boundary
+    states, flight-time bounds and the departure window are variable bounds, not expressions.
     """
     import casadi as ca
 
     from ..dynamics import rtn_to_inertial, state_derivative
 
     sail = problem.sail
+    arrival, departure = ephemerides
+    free_departure = problem.depart_offset_bounds is not None
     tau = collocation_points(degree)
     # Lagrange basis on tau: derivative matrix at the collocation points and end weights.
     C = np.zeros((degree + 1, degree + 1))
@@ -398,6 +439,7 @@ def _build(problem, n_seg: int, degree: int) -> dict:
     W = ca.SX.sym("X", NX, n_pts)
     U = ca.SX.sym("U", 4, n_seg)
     Cs = ca.SX.sym("c")
+    epoch = ca.SX.sym("epoch")  # departure epoch (the first guess, if free), TU past J2000
     eqs = []
     for k in range(n_seg):
         P = [W[:, k * (degree + 1) + j] for j in range(degree + 1)]
@@ -409,17 +451,28 @@ def _build(problem, n_seg: int, degree: int) -> dict:
     cons = sail.nlp_constraints(us[0], us[1:4])
     gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
     gset = [gfun(U[:, k]) for k in range(n_seg)]
-    arrival = problem.arrival_function()
     tf = W[6, n_pts - 1]
-    shift = problem.depart_offset_bounds
-    T0 = ca.SX.sym("t0")  # departure-epoch shift from problem.et0, TU (free departure only)
-    if shift is None:
-        terminal = [W[:6, n_pts - 1] - arrival(tf)]
+    T0 = ca.SX.sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)
+    if not free_departure:
+        terminal = [W[:6, n_pts - 1] - arrival(epoch + tf)]
     else:
-        terminal = [W[:6, 0] - problem.departure_function()(T0), W[:6, n_pts - 1] - arrival(T0 + tf)]
+        terminal = [W[:6, 0] - departure(epoch + T0), W[:6, n_pts - 1] - arrival(epoch + T0 + tf)]
     g = ca.vertcat(*eqs, *gset, *terminal)
+    w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
+    if free_departure:
+        w = ca.vertcat(w, T0)
+    objective = tf if problem.tf_fixed is None else 0 * tf
+    return {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
+
+
+def _bounds(problem, n_seg: int, degree: int) -> dict:
+    """Variable and constraint bounds of :func:`_symbolic`'s NLP for ``problem``."""
+    sail = problem.sail
+    n_pts = n_seg * (degree + 1) + 1
+    cons = sail.nlp_constraints(*_placeholder_controls())
+    shift = problem.depart_offset_bounds
     n_dyn = NX * degree * n_seg + NX * n_seg
-    n_term = 6 * len(terminal)
+    n_term = 6 if shift is None else 12
     lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), np.zeros(n_term)])
     ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), np.zeros(n_term)])
 
@@ -437,16 +490,55 @@ def _build(problem, n_seg: int, degree: int) -> dict:
     k_lo, k_hi = sail.kappa_bounds
     ulo = np.tile([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0], (n_seg, 1))
     uhi = np.tile([k_hi, 1.0, 1.0, 1.0], (n_seg, 1))
-    w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
     lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
     ubx = np.concatenate([xhi.ravel(), uhi.ravel(), [1e4]])
     if shift is not None:
-        w = ca.vertcat(w, T0)
         lbx = np.append(lbx, shift[0])
         ubx = np.append(ubx, shift[1])
-    objective = tf if problem.tf_fixed is None else 0 * tf
-    return {"nlp": {"x": w, "f": objective, "g": g}, "lbx": lbx, "ubx": ubx, "lbg": lbg,
-            "ubg": ubg, "n_pts": n_pts}
+    return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": problem.epoch_tu, "n_pts": n_pts}
+
+
+def _placeholder_controls():
+    import casadi as ca
+
+    u = ca.SX.sym("u", 4)
+    return u[0], u[1:4]
+
+
+def _sail_key(sail) -> tuple:
+    return (type(sail).__name__, *sorted(sail.to_dict().items()))
+
+
+SOLVER_CACHE_SIZE = 6
+"""IPOPT instances kept per thread (see :func:`_solver`)."""
+_SOLVERS: "OrderedDict[tuple, object]" = OrderedDict()
+_SOLVERS_LOCK = threading.Lock()
+
+
+def _solver(problem, n_seg: int, degree: int, opts: dict):
+    """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, and its bounds.
+
+    Building one (CasADi derives the exact Hessian's expressions) costs about as much as
+    solving Earth -> Mars, so instances are kept, least recently used first out, and reused
+    by every later problem with the same NLP (the same ephemeris fits, sail, mesh and IPOPT
+    options): the candidates of one solve, the dates of a launch window, a survey's cases.
+    """
+    import casadi as ca
+
+    fit_key, *ephemerides = problem.epoch_functions()
+    # An instance is not re-entrant: each thread gets its own.
+    key = (_nlp_key(problem, fit_key, n_seg, degree), tuple(sorted((k, repr(v)) for k, v in opts.items())),
+           threading.get_ident())
+    with _SOLVERS_LOCK:
+        solver = _SOLVERS.pop(key, None)
+    if solver is None:
+        nlp = _symbolic(problem, n_seg, degree, ephemerides)
+        solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
+    with _SOLVERS_LOCK:
+        while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
+            _SOLVERS.popitem(last=False)
+        _SOLVERS[key] = solver
+    return solver, _bounds(problem, n_seg, degree)
 
 
 def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
