@@ -1,6 +1,7 @@
 """Benchmark: an Earth -> Mars launch window with the default method, on 1 and 2 workers.
 
-Prints, per worker count: wall time, cases per second, verified/failed counts, the number of
+Prints, per worker count: wall time, CPU time of the process tree (the Dask workers included),
+cases per second, verified/failed counts, the number of
 dates the repair pass re-solved, and the best date and flight time. Not part of the test
 suite. The figures depend on the machine's load: the script prints the load average too.
 
@@ -18,6 +19,33 @@ from esail.sweeps.cases import date_grid
 from esail.sweeps.runner import open_executor
 from esail.sweeps.store import Store
 from esail.sweeps.window import window
+
+
+def tree_cpu_s() -> float:
+    """CPU seconds (user + system) of this process and every live descendant (the Dask
+    workers), from /proc: unlike wall time it barely moves with the machine's load. Linux only;
+    NaN elsewhere."""
+    try:
+        tick = os.sysconf("SC_CLK_TCK")
+        stats = {}
+        for entry in os.listdir("/proc"):
+            if entry.isdigit():
+                try:
+                    with open(f"/proc/{entry}/stat") as fh:
+                        fields = fh.read().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue
+                stats[int(entry)] = (int(fields[1]), (int(fields[11]) + int(fields[12])) / tick)
+    except (OSError, ValueError):
+        return float("nan")
+    mine, frontier = {os.getpid()}, [os.getpid()]
+    while frontier:
+        parent = frontier.pop()
+        for pid, (ppid, _) in stats.items():
+            if ppid == parent and pid not in mine:
+                mine.add(pid)
+                frontier.append(pid)
+    return sum(stats[pid][1] for pid in mine if pid in stats)
 
 
 def main():
@@ -48,7 +76,9 @@ def main():
         t0 = time.perf_counter()
         path = ":memory:" if args.store is None else f"{args.store}-w{n}.sqlite"
         with Store(path) as store, open_executor(workers=n) as ex:
+            cpu0 = tree_cpu_s()
             res = window(tmpl, dates, store, ex, step_days=args.step, refine_count=args.refine, on_event=event)
+            cpu = tree_cpu_s() - cpu0  # before the workers exit
         wall = time.perf_counter() - t0
         grid = res["grid"]
         per_case = sum(r["wall_time_s"] or 0.0 for r in grid) / max(len(grid), 1)
@@ -57,7 +87,7 @@ def main():
         print(f"{n:7d} {wall:9.1f} {counts['result'] / wall:8.2f} {ok:8d} {len(grid) - ok:6d} "
               f"{counts['repair']:8d} {str(best.get('departure_tdb'))[:16]:>15} "
               f"{best.get('tf_days', float('nan')):8.2f}  {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
-              f"  (mean {per_case:.1f} s per grid case on its worker)",
+              f"  (mean {per_case:.1f} s per grid case on its worker; CPU {cpu:.0f} s in all)",
               flush=True)
         for note in res["notes"]:
             print(f"        note: {note}")
