@@ -46,11 +46,14 @@ def run(target, date, method, candidates, degree):
 def note(sol) -> str:
     if sol.method["name"] == "bezier":
         f = sol.info["feasibility"]
-        return f"  violation {f['max_violation']:.1e}, {len(sol.info['candidates'])} candidates"
+        return (f"  violation {f['max_violation']:.1e} on {f['dense_points']} points, "
+                f"{f['check_points']} check points ({f.get('refinement_rounds', 0)} rounds), "
+                f"kept solve {sol.info['solve_cpu_s']:.3f} CPU-s, {len(sol.info['candidates'])} candidates")
     if sol.method["name"] == "hybrid":
         b = sol.info["bezier"]
-        return (f"  bezier {b['tf_days']:.1f} d {'feasible' if b['feasible'] else 'infeasible'} "
-                f"{b['wall_time_s']:.1f} s, warm start: {sol.info.get('warm_start')}")
+        return (f"  bezier {b['tf_days']:.1f} d revs {b['revs']} {'feasible' if b['feasible'] else 'infeasible'} "
+                f"{b['wall_time_s']:.1f} s ({b['solve_cpu_s']:.2f} CPU-s in IPOPT), "
+                f"warm start: {sol.info.get('warm_start')}")
     return ""
 
 

@@ -4,13 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 import esail
 from esail.methods import guess
-from esail.methods.bezier import (Bezier, BezierShape, _build, bernstein, bernstein_derivative,
-                                  boundary_points, fit_control_points)
+from esail.methods.bezier import (Bezier, BezierShape, _build, _required_function, _worst_points,
+                                  bernstein, bernstein_derivative, boundary_points, fit_control_points)
 from esail.problem import Rendezvous
 from esail.sail import ESail
 
@@ -161,6 +161,33 @@ def test_structured_derivatives_equal_casadis_own():
     np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())
 
 
+@given(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9), st.floats(0.4, 3.0), st.floats(2.0, 30.0),
+       st.floats(0.2, 3.0))
+def test_the_velocity_free_frame_gives_the_same_constraints_as_rtn(y, rho, tf, cap):
+    """The NLP checks S in (r_hat, theta_hat, r_hat x theta_hat); RTN differs from it by a
+    rotation about r_hat, which leaves a_R and |a_perp| and so every constraint unchanged."""
+    import casadi as ca
+
+    assume(abs(y[3]) > 1e-2)  # RTN needs an angular momentum
+    sail = ESail(cap)
+    q = np.array([rho, y[0], 0.3 * y[1]])
+    dq, ddq = np.array(y[2:5]), np.array(y[5:8])
+    a_rtn, r = (np.asarray(v, dtype=float).ravel() for v in _required_function(sail)(q, dq, ddq, tf))
+    a_rad, r2 = (np.asarray(v, dtype=float).ravel() for v in _required_function(sail, "radial")(q, dq, ddq, tf))
+    assert a_rad[0] == pytest.approx(a_rtn[0], rel=1e-12, abs=1e-15)
+    assert np.hypot(*a_rad[1:]) == pytest.approx(np.hypot(*a_rtn[1:]), rel=1e-10, abs=1e-15)
+    for (e1, _, _), (e2, _, _) in zip(sail.accel_constraints(ca.DM(a_rtn), float(r[0])),
+                                      sail.accel_constraints(ca.DM(a_rad), float(r2[0]))):
+        assert float(e1) == pytest.approx(float(e2), rel=1e-9, abs=1e-12)
+
+
+def test_refinement_adds_the_peaks_of_each_excursion_above_the_threshold():
+    dist = np.array([0, 0, 2e-4, 5e-4, 3e-4, 0, 0, 2e-4, 2e-4, 0, 5e-5, 0, 9e-4])
+    assert _worst_points(dist, 1e-4, np.array([0, 6])).tolist() == [3, 8, 12]
+    assert _worst_points(dist, 1e-4, np.array([3])).tolist() == [8, 12]  # enforced: not again
+    assert _worst_points(dist, 1e-3, np.array([0])).size == 0
+
+
 def test_bad_settings_are_named():
     with pytest.raises(esail.InputError, match="degree"):
         Bezier(degree=3)
@@ -168,6 +195,10 @@ def test_bad_settings_are_named():
         Bezier(degree=20, check_points=12)
     with pytest.raises(esail.InputError, match="revs"):
         Bezier(revs=-1)
+    with pytest.raises(esail.InputError, match="initial_points"):
+        Bezier(initial_points=5)
+    with pytest.raises(esail.InputError, match="refine_tol"):
+        Bezier(refine_tol=0.01)
     problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0, throttle="on"))
     with pytest.raises(esail.InputError, match="hybrid"):
         Bezier().solve(problem)
@@ -214,6 +245,27 @@ def test_bezier_earth_mars_is_feasible_and_within_one_percent_of_the_direct_opti
     assert len(sol.info["initial_guess"]["t_tu"]) == len(sol.t_nodes)
     v = sol.verification
     assert v is not None and v["position_miss_km"] > 0 and v["max_control_violation"] == 0.0
+
+
+def test_adaptive_check_points_stay_few_and_are_measured_on_the_dense_grid(bezier_mars):
+    f = bezier_mars.info["feasibility"]
+    # far fewer constraint rows than the 150 uniform points of the study's scheme, and the
+    # excursion between them measured on 1501 points, below the refinement target
+    assert 40 <= f["check_points"] < 150 and f["dense_points"] == 1501
+    assert f["max_violation"] <= 1e-4
+
+
+def test_a_shape_that_leaves_the_set_between_check_points_is_reported_infeasible(mars):
+    """20 check points without refinement: IPOPT meets S at every one of them, the dense grid
+    shows the excursions between them, and the Solution says so instead of claiming a flight."""
+    method = esail.Bezier(degree=12, revs=0, initial_points=20, max_rounds=0)
+    best = method.best(method.solve_shapes(mars))
+    assert best.converged and not best.feasible
+    f = best.feasibility
+    assert f["check_points"] == 20 and f["dense_points"] == 1501
+    assert f["max_violation"] > 1e-3 and f["points_outside"] > 0
+    sol = method.to_solution(mars, best)
+    assert not sol.converged and "infeasible shape" in sol.solver_status
 
 
 def test_bezier_miss_is_limited_by_piecewise_constant_sampling(mars, bezier_run, bezier_mars):

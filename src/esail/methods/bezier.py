@@ -44,6 +44,22 @@ FEASIBILITY_TOLERANCE = 1e-3
 """Largest excursion of the shape's required acceleration outside S, as a fraction of the
 local scale a_c r_E / r, for the shape to count as feasible (the check points themselves are
 met to IPOPT's constraint tolerance)."""
+REFINE_TOLERANCE = 1e-4
+"""Adaptive check points: grid points whose excursion exceeds this (fraction of a_c r_E / r)
+become check points, until none does."""
+SCAN_FACTORS = np.array([0.85, 1.0, 1.2, 1.4, 1.7, 2.0])
+"""Flight times (times the candidate's guess) whose cubic starts are compared."""
+SCAN_ABOVE = 5.0
+"""Only a guess whose cubic exceeds S's constraints by more than this is moved (Didymos 2031:
+43 and 210 at the flight-time estimate; Earth -> Mars 3.5, where moving it cost 68 iterations
+instead of 40)."""
+INITIAL_POINTS = 40
+"""Adaptive check points: the first solve enforces S at max(40, 3 (n + 1)) uniform points
+(Earth -> Mars, Didymos, Dionysus at n = 12: 26 to 64 points tried; fewer made the cold solve
+fail more often, more cost more per iteration)."""
+REFINE_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-3,
+                "warm_start_bound_push": 1e-5, "warm_start_mult_bound_push": 1e-5}
+"""IPOPT settings of the warm re-solves after check points were added."""
 
 
 # --------------------------------------------------------------------------- Bernstein basis
@@ -130,12 +146,18 @@ def fit_control_points(shape, n: int, fixed, tau) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- the NLP
-def _required_function(sail):
-    """CasADi Function (q, q', q'', tf) -> (a_RTN, r): the acceleration the shape demands.
+def _required_function(sail, frame: str = "rtn"):
+    """CasADi Function (q, q', q'', tf) -> (a, r): the acceleration the shape demands.
 
     The equations of motion solved for the propulsive term, in the cylindrical basis
     (rho_hat, theta_hat, z_hat); the RTN frame is rotation invariant, so the cylindrical
     components of r, v and a give the RTN components directly.
+
+    ``frame`` "rtn": a in RTN. "radial": a in (r_hat, theta_hat, r_hat x theta_hat), a frame
+    that shares r_hat with RTN and differs from it by a rotation about r_hat only; it needs
+    no velocity, which makes its derivatives a third of the size. Every sail's attainable set
+    is axisymmetric about r_hat (its geometry is written in a_R and |a_perp| alone), so
+    membership in S reads the same in both.
     """
     import casadi as ca
 
@@ -145,10 +167,15 @@ def _required_function(sail):
     tf = ca.SX.sym("tf")
     rho, z = q[0], q[2]
     r_cyl = ca.vertcat(rho, 0, z)
-    v_cyl = ca.vertcat(dq[0], rho * dq[1], dq[2]) / tf
+    r = ca.norm_2(r_cyl)
     kin = ca.vertcat(ddq[0] - rho * dq[1] ** 2, rho * ddq[1] + 2 * dq[0] * dq[1], ddq[2]) / tf**2
-    a_rtn = inertial_to_rtn(kin - gravity(r_cyl), r_cyl, v_cyl)
-    return ca.Function("required", [q, dq, ddq, tf], [a_rtn, ca.norm_2(r_cyl)])
+    a_cyl = kin - gravity(r_cyl)
+    if frame == "radial":
+        a = ca.vertcat((rho * a_cyl[0] + z * a_cyl[2]) / r, a_cyl[1], (rho * a_cyl[2] - z * a_cyl[0]) / r)
+    else:
+        v_cyl = ca.vertcat(dq[0], rho * dq[1], dq[2]) / tf
+        a = inertial_to_rtn(a_cyl, r_cyl, v_cyl)
+    return ca.Function("required", [q, dq, ddq, tf], [a, r])
 
 
 def _arrival_cylindrical(arrival, tf, ref):
@@ -171,32 +198,74 @@ def _arrival_cylindrical(arrival, tf, ref):
     return ca.vertcat(rho, theta, pz), tf * ca.vertcat(rho_dot, theta_dot, vz)
 
 
-@lru_cache(maxsize=16)
-def _bases(n: int, m: int):
-    tau = np.linspace(0.0, 1.0, m)
-    return tau, [bernstein_derivative(n, tau, k) for k in range(3)]
+@lru_cache(maxsize=8)
+def _local(sail) -> dict:
+    """The per-check-point part of the NLP, which depends on the sail alone (cached):
+    ``local`` (y, tf, u) -> constraint values, its bounds, and for the witness-free form the
+    point's Jacobian and Hessian-of-the-Lagrangian functions. y = (q, q', q''), u the witness.
 
-
-def _build(problem, n: int, m: int) -> dict:
-    """The Bezier NLP: variables [tf, free control points P_2..P_{n-2} (column by column)]
-    and, for sails without a witness-free description of S, a witness control per point.
-
-    Parameters p = (theta_ref, tf_ref, rate_ref) of the azimuth unwrapping. Constraints, at
-    each of the m check points tau_k = k / (m - 1):
-
-    * E-sail (free throttle): the required RTN acceleration lies in S, written directly in
-      the acceleration (:meth:`esail.sail.ESail.accel_constraints`: three smooth inequalities,
-      no extra variables). A witness (kappa, d) would be non-unique wherever the thrust is
-      below full, a flat direction IPOPT crawls along (measured: 75 iterations instead of 30);
+    * E-sail (free throttle): the required acceleration lies in S, written directly in the
+      acceleration (:meth:`esail.sail.ESail.accel_constraints`: three smooth inequalities,
+      no extra variables), in the velocity-free frame of :func:`_required_function`. A
+      witness (kappa, d) would be non-unique wherever the thrust is below full, a flat
+      direction IPOPT crawls along (measured: 75 iterations instead of 30);
     * other sails: a witness control (kappa, d) whose acceleration equals the required one
       (scaled by 1 / a_c) under the sail's own :meth:`nlp_constraints`.
     """
     import casadi as ca
 
+    ys, ts = ca.SX.sym("y", 9), ca.SX.sym("tf")
+    a_s, r_s = _required_function(sail)(ys[0:3], ys[3:6], ys[6:9], ts)
+    direct_set = sail.accel_constraints(a_s, r_s)
+    out = {"witness": direct_set is None}
+    if direct_set is not None:
+        # The same set in the velocity-free frame (see _required_function): same values.
+        cons = sail.accel_constraints(*_required_function(sail, "radial")(ys[0:3], ys[3:6], ys[6:9], ts))
+        us = ca.SX.sym("u", 0)
+        exprs = [e for e, _, _ in cons]
+        out["u_lo"] = out["u_hi"] = np.zeros(0)
+        out["lo"] = np.array([lo for _, lo, _ in cons])
+        out["hi"] = np.array([hi for _, _, hi in cons])
+        yt = ca.vertcat(ys, ts)
+        c_loc = ca.vertcat(*exprs)
+        lam = ca.SX.sym("lam", len(exprs))
+        jac = ca.jacobian(c_loc, yt)
+        hess, grad = ca.hessian(ca.dot(lam, c_loc), yt)
+        out["jac"] = ca.Function("loc_jac", [ys, ts], [jac])
+        out["hess"] = ca.Function("loc_hess", [ys, ts, lam], [hess, grad])
+    else:
+        us = ca.SX.sym("u", 4)
+        cons = sail.nlp_constraints(us[0], us[1:4])
+        exprs = [(a_s - sail.accel_rtn(us[0], us[1:4], r_s)) / sail.ac] + [e for e, _, _ in cons]
+        k_lo, k_hi = sail.kappa_bounds
+        out["u_lo"] = np.array([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0])
+        out["u_hi"] = np.array([k_hi, 1.0, 1.0, 1.0])
+        out["lo"] = np.concatenate([np.zeros(3), [lo for _, lo, _ in cons]])
+        out["hi"] = np.concatenate([np.zeros(3), [hi for _, _, hi in cons]])
+    out["nc"] = len(out["lo"])
+    out["nu"] = us.numel()
+    out["local"] = ca.Function("local", [ys, ts, us], [ca.vertcat(*exprs)])
+    return out
+
+
+def _build(problem, n: int, tau) -> dict:
+    """The Bezier NLP: variables [tf, free control points P_2..P_{n-2} (column by column)]
+    and, for sails without a witness-free description of S, a witness control per point.
+
+    ``tau``: the check points (an int m for m uniform ones, tau_k = k / (m - 1)).
+    Parameters p = (theta_ref, tf_ref, rate_ref) of the azimuth unwrapping. Constraints
+    (:func:`_local`) at each check point, point-major: the constraints of point k are rows
+    k nc .. k nc + nc - 1.
+    """
+    import casadi as ca
+
     sail = problem.sail
+    loc = _local(sail)
     r0, v0 = problem.departure_state()
     q0, qd0 = guesses.cylindrical(r0, v0)
-    tau, (B0, B1, B2) = _bases(n, m)
+    tau = np.linspace(0.0, 1.0, tau) if np.ndim(tau) == 0 else np.asarray(tau, dtype=float)
+    m = len(tau)
+    B0, B1, B2 = (bernstein_derivative(n, tau, k) for k in range(3))
 
     tf = ca.MX.sym("tf")
     Pf = ca.MX.sym("P", 3, n - 3)
@@ -204,123 +273,73 @@ def _build(problem, n: int, m: int) -> dict:
     qf, dqf = _arrival_cylindrical(problem.arrival_function(), tf, ref)
     p0, p1, pn1, pn = boundary_points(ca.DM(q0), tf * ca.DM(qd0), qf, dqf, n)
     P = ca.horzcat(p0, p1, Pf, pn1, pn)
-    Q, dQ, ddQ = (ca.mtimes(P, ca.DM(B.T)) for B in (B0, B1, B2))
+    # A: (10 m) x n_z, z = [tf; vec(P)]: row 10 k + 3 d + c is d^d q_c / dtau^d at tau_k, row
+    # 10 k + 9 is tf; so the stacked per-point inputs are Y = A z.
+    n_z = 1 + 3 * (n + 1)
+    k_, d_, c_, l_ = np.meshgrid(np.arange(m), np.arange(3), np.arange(3), np.arange(n + 1), indexing="ij")
+    vals = np.stack([B0, B1, B2], axis=1)[k_, d_, l_]  # (m, 3, 3, n + 1)
+    rows = np.concatenate([(10 * k_ + 3 * d_ + c_).ravel(), 10 * np.arange(m) + 9])
+    cols = np.concatenate([(1 + 3 * l_ + c_).ravel(), np.zeros(m, dtype=int)])
+    A = ca.DM.triplet(rows.tolist(), cols.tolist(), ca.DM(np.concatenate([vals.ravel(), np.ones(m)])),
+                      10 * m, n_z)
+    z = ca.vertcat(tf, ca.vec(P))
+    Y = ca.reshape(ca.mtimes(A, z), 10, m)
 
-    required = _required_function(sail)
-    ys, ts = ca.SX.sym("y", 9), ca.SX.sym("tf")
-    a_s, r_s = required(ys[0:3], ys[3:6], ys[6:9], ts)
-    direct_set = sail.accel_constraints(a_s, r_s)
-    if direct_set is not None:
-        us = ca.SX.sym("u", 0)
-        cons = direct_set
-        exprs = [e for e, _, _ in cons]
-        u_lo = u_hi = np.zeros(0)
-        loc_lo = np.array([lo for _, lo, _ in cons])
-        loc_hi = np.array([hi for _, _, hi in cons])
-    else:
-        us = ca.SX.sym("u", 4)
-        cons = sail.nlp_constraints(us[0], us[1:4])
-        exprs = [(a_s - sail.accel_rtn(us[0], us[1:4], r_s)) / sail.ac] + [e for e, _, _ in cons]
-        k_lo, k_hi = sail.kappa_bounds
-        u_lo = np.tile([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0], m)
-        u_hi = np.tile([k_hi, 1.0, 1.0, 1.0], m)
-        loc_lo = np.concatenate([np.zeros(3), [lo for _, lo, _ in cons]])
-        loc_hi = np.concatenate([np.zeros(3), [hi for _, _, hi in cons]])
-    local = ca.Function("local", [ys, ts, us], [ca.vertcat(*exprs)])
-    U = ca.MX.sym("U", us.numel(), m)
-    Y = ca.vertcat(Q, dQ, ddQ)
-    g = ca.vec(local.map(m)(Y, ca.repmat(tf, 1, m), U))
-
-    lbg, ubg = np.tile(loc_lo, m), np.tile(loc_hi, m)
+    U = ca.MX.sym("U", loc["nu"], m)
+    g = ca.vec(loc["local"].map(m)(Y[:9, :], Y[9, :], U))
+    lbg, ubg = np.tile(loc["lo"], m), np.tile(loc["hi"], m)
     t_lo, t_hi = problem.tf_bounds
     if problem.tf_fixed is not None:
         t_lo = t_hi = problem.tf_fixed
     w = ca.vertcat(tf, ca.vec(Pf), ca.vec(U))
     free = np.full(3 * (n - 3), np.inf)
-    lbx = np.concatenate([[t_lo], -free, u_lo])
-    ubx = np.concatenate([[t_hi], free, u_hi])
+    lbx = np.concatenate([[t_lo], -free, np.tile(loc["u_lo"], m)])
+    ubx = np.concatenate([[t_hi], free, np.tile(loc["u_hi"], m)])
     objective = tf if problem.tf_fixed is None else 0 * tf
     points = ca.Function("points", [tf, ca.vec(Pf), ref], [P])
     out = {"nlp": {"x": w, "p": ref, "f": objective, "g": g}, "lbx": lbx, "ubx": ubx,
-           "lbg": lbg, "ubg": ubg, "witness": direct_set is None, "points": points,
-           "required": required, "tau": tau, "options": {}}
-    if direct_set is None:
+           "lbg": lbg, "ubg": ubg, "witness": loc["witness"], "points": points,
+           "required": _required_function(sail), "tau": tau, "options": {}, "nc": loc["nc"]}
+    if loc["witness"]:
         return out
-    # Derivatives assembled from their structure (every constraint depends on the control
-    # points only through the linear Bernstein maps): per-point 10 x 10 Hessians from CasADi,
-    # then sums of weighted Gram matrices B_d1^T diag(h) B_d2. Identical to CasADi's own
-    # (tests/test_bezier.py checks it) at a fraction of the cost: the automatic Hessian
-    # spent 13 ms per call on Earth -> Mars, n = 12, m = 150.
-    nc = len(exprs)
-    yt = ca.vertcat(ys, ts)
-    c_loc = ca.vertcat(*exprs)
-    lam = ca.SX.sym("lam", nc)
-    loc_jac = ca.Function("loc_jac", [ys, ts], [ca.jacobian(c_loc, yt)]).map(m)
-    hess, grad = ca.hessian(ca.dot(lam, c_loc), yt)
-    loc_hess = ca.Function("loc_hess", [ys, ts, lam], [hess, grad]).map(m)
-    tf_rep = ca.repmat(tf, 1, m)
-    Bs = [ca.DM(B) for B in (B0, B1, B2)]
-    dP = ca.jacobian(P, tf)  # (3 (n + 1)) x 1, column-major over P
+    # Derivatives assembled from their structure: with the per-point 10 x 10 derivatives
+    # stacked block-diagonally,
+    #   dg/dz = blockdiag(J_k) A,    d2L/dz2 = A^T blockdiag(H_k) A,
+    # a few sparse products on a handful of MX nodes; the tf-dependence of the boundary
+    # points enters through T = dz/dw and the curvature d2P/dtf2. Identical to CasADi's own
+    # derivatives (tests/test_bezier.py checks it) at a fraction of the cost: the automatic
+    # Hessian spent 13 ms per call on Earth -> Mars, n = 12, m = 150, a Gram-matrix
+    # assembly in the RTN frame 4.2 ms, this form in the velocity-free frame 1.9 ms.
+    nc = loc["nc"]
+    At = A.T
+    dP = ca.jacobian(ca.vec(P), tf)  # (3 (n + 1)) x 1, column-major over P
     ddP = ca.jacobian(dP, tf)
     n_w = 1 + 3 * (n - 3)
-    # T = dz/dw with z = [tf; vec(P)]
-    T_rows = [ca.horzcat(1, ca.MX(1, n_w - 1))]
-    for l in range(n + 1):
+    # T = dz/dw: the tf column [1; dP], the free points' identity
+    T_const = np.zeros((n_z - 1, n_w - 1))
+    for l in range(2, n - 1):
         for c in range(3):
-            row = ca.MX(1, n_w)
-            row[0] = dP[3 * l + c]
-            if 2 <= l <= n - 2:
-                row[1 + 3 * (l - 2) + c] = 1
-            T_rows.append(row)
-    T = ca.vertcat(*T_rows)
-
-    def z_index(c, l):
-        return 1 + 3 * l + c
-
-    # Jacobian
-    Jy = loc_jac(Y, tf_rep)  # nc x 10 m
-    cols = lambda M, j: ca.transpose(M[:, [j + 10 * k for k in range(m)]])  # noqa: E731  (m x rows)
-    blocks = []
-    for i in range(nc):
-        Jz = ca.MX(m, 1 + 3 * (n + 1))
-        Jz[:, 0] = cols(Jy[i, :], 9)
-        for c in range(3):
-            acc = sum(ca.repmat(cols(Jy[i, :], 3 * d + c), 1, n + 1) * Bs[d] for d in range(3))
-            Jz[:, [z_index(c, l) for l in range(n + 1)]] = acc
-        blocks.append(ca.mtimes(Jz, T))
-    J = ca.vertcat(*blocks)
-    perm = [i * m + k for k in range(m) for i in range(nc)]
-    J = J[perm, :]
+            T_const[3 * l + c, 3 * (l - 2) + c] = 1.0
+    T = ca.vertcat(ca.horzcat(1, ca.DM(1, n_w - 1)),
+                   ca.horzcat(dP, ca.DM(ca.sparsify(ca.DM(T_const)))))
+    tf_rep = ca.repmat(tf, 1, m)
+    # The mapped outputs are the blocks side by side; their nonzeros, column by column, are
+    # exactly those of the block-diagonal matrix.
+    jac_sp = loc["jac"].sparsity_out(0)
+    Jy = loc["jac"].map(m)(Y[:9, :], tf_rep)  # nc x 10 m
+    Jbig = ca.sparsity_cast(Jy, ca.diagcat(*[jac_sp] * m))
+    J = ca.mtimes(ca.mtimes(Jbig, A), T)  # rows point-major, like g
     jac_g = ca.Function("jac_g", [w, ref], [g, J], ["x", "p"], ["g", "jac_g_x"])
     # Hessian of the Lagrangian (the objective tf is linear)
     lam_g = ca.MX.sym("lam_g", nc * m)
     lam_f = ca.MX.sym("lam_f")
-    H_all, G_all = loc_hess(Y, tf_rep, ca.reshape(lam_g, nc, m))  # 10 x 10m, 10 x m
-    hy = lambda a, b: ca.transpose(H_all[a, [b + 10 * k for k in range(m)]])  # noqa: E731
-    Hz = ca.MX(1 + 3 * (n + 1), 1 + 3 * (n + 1))
-    Hz[0, 0] = ca.sum1(hy(9, 9))
-    for c1 in range(3):
-        idx1 = [z_index(c1, l) for l in range(n + 1)]
-        row = sum(ca.mtimes(ca.transpose(hy(9, 3 * d + c1)), Bs[d]) for d in range(3))
-        Hz[0, idx1] = row
-        Hz[idx1, 0] = ca.transpose(row)
-        for c2 in range(c1, 3):
-            idx2 = [z_index(c2, l) for l in range(n + 1)]
-            blk = 0
-            for d1 in range(3):
-                for d2 in range(3):
-                    blk = blk + ca.mtimes(ca.transpose(Bs[d1]),
-                                          ca.repmat(hy(3 * d1 + c1, 3 * d2 + c2), 1, n + 1) * Bs[d2])
-            Hz[idx1, idx2] = blk
-            if c2 != c1:
-                Hz[idx2, idx1] = ca.transpose(blk)
-    # first-order term through the curvature of the arrival points in tf
-    dLdP = ca.MX(3 * (n + 1), 1)
-    for c in range(3):
-        gc = sum(ca.mtimes(ca.transpose(Bs[d]), ca.transpose(G_all[3 * d + c, :])) for d in range(3))
-        dLdP[[3 * l + c for l in range(n + 1)]] = gc
+    H_all, G_all = loc["hess"].map(m)(Y[:9, :], tf_rep, ca.reshape(lam_g, nc, m))  # 10 x 10m, 10 x m
+    Hbig = ca.sparsity_cast(H_all, ca.diagcat(*[loc["hess"].sparsity_out(0)] * m))
+    Hz = ca.densify(ca.mtimes(ca.mtimes(At, Hbig), A))
+    dLdz = ca.mtimes(At, ca.vec(G_all))
     Hw = ca.mtimes([ca.transpose(T), Hz, T])
-    Hw[0, 0] = Hw[0, 0] + ca.dot(dLdP, ddP)
+    # first-order term through the curvature of the arrival points in tf
+    Hw[0, 0] = Hw[0, 0] + ca.dot(dLdz[1:], ddP)
     hess_lag = ca.Function("hess_lag", [w, ref, lam_f, lam_g], [ca.triu(Hw)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     out["options"] = {"jac_g": jac_g, "hess_lag": hess_lag}
@@ -349,6 +368,7 @@ class ShapeResult:
     iterations: int
     solve_time_s: float
     feasibility: dict
+    solve_cpu_s: float = float("nan")
 
     @property
     def feasible(self) -> bool:
@@ -359,12 +379,18 @@ class ShapeResult:
 class Bezier:
     """Bezier shape-based settings (MODEL.md section 6).
 
-    ``degree``: Bezier degree n of each coordinate (>= 4). ``check_points``: m points where
-    the required acceleration must lie in S. ``revs``: force the number of whole revolutions
-    (None: try the ``candidates`` guesses of :func:`esail.methods.guess.candidates` and keep
-    the best feasible). ``segments``: piecewise-constant control segments of the reported
-    Solution (None: m). ``feasibility_tol``: allowed excursion outside S between check
-    points, fraction of a_c r_E / r.
+    ``degree``: Bezier degree n of each coordinate (>= 4). ``check_points``: m, the resolution
+    of the feasibility guarantee: the shape is measured against S on 10 m + 1 uniform points.
+    ``adaptive`` (default): the NLP enforces S at ``initial_points`` uniform points of that
+    grid, then at the grid points where the solved shape leaves S by more than ``refine_tol``
+    (the local maxima of the excursion), re-solved warm, until no grid point exceeds
+    ``refine_tol`` or ``max_rounds`` re-solves are spent; ``adaptive=False``: S at m uniform
+    check points, one solve (the study's scheme). ``revs``: force the number of whole
+    revolutions (None: try the ``candidates`` guesses of
+    :func:`esail.methods.guess.candidates` and keep the best feasible). ``segments``:
+    piecewise-constant control segments of the reported Solution (None: m).
+    ``feasibility_tol``: allowed excursion outside S anywhere on the dense grid, fraction of
+    a_c r_E / r; ``refine_tol`` the same in the same units, the adaptive target.
     """
 
     degree: int = DEFAULT_DEGREE
@@ -376,6 +402,11 @@ class Bezier:
     tol: float = 1e-9
     constr_tol: float = 1e-10
     feasibility_tol: float = FEASIBILITY_TOLERANCE
+    adaptive: bool = True
+    initial_points: int | None = None
+    refine_tol: float = REFINE_TOLERANCE
+    max_rounds: int = 6
+    scan_start: bool = True
     verbose: bool = False
     ipopt_options: dict = field(default_factory=dict)
     structured_derivatives: bool = True
@@ -390,19 +421,30 @@ class Bezier:
                 f"check_points (--check-points) = {self.check_points!r}: use a whole number from "
                 f"max(10, degree) = {max(10, self.degree)} to 5000."
             )
+        if self.initial_points is not None and not (
+                isinstance(self.initial_points, int) and self.degree <= self.initial_points <= self.check_points):
+            raise InputError(
+                f"initial_points = {self.initial_points!r}: use a whole number from the degree "
+                f"({self.degree}) to check_points ({self.check_points}), or None for the default.")
         if self.revs is not None and not (isinstance(self.revs, int) and 0 <= self.revs <= 50):
             raise InputError(f"revs (--revs) = {self.revs!r}: use a whole number from 0 to 50.")
         if self.segments is not None and not (isinstance(self.segments, int) and 4 <= self.segments <= 100000):
             raise InputError(f"segments (--segments) = {self.segments!r}: use a whole number from 4 to 100000.")
         if not (isinstance(self.candidates, int) and self.candidates >= 1):
             raise InputError(f"candidates={self.candidates!r}: try at least one initial guess.")
+        if not (0.0 < self.refine_tol <= self.feasibility_tol):
+            raise InputError(f"refine_tol = {self.refine_tol!r}: use a value in (0, feasibility_tol = "
+                             f"{self.feasibility_tol:g}].")
+        if not (isinstance(self.max_rounds, int) and self.max_rounds >= 0):
+            raise InputError(f"max_rounds = {self.max_rounds!r}: use a whole number >= 0.")
         self._cache = {}
 
     def to_dict(self) -> dict:
         return {"name": self.name, "degree": self.degree, "check_points": self.check_points,
                 "revs": self.revs, "segments": self.segments or self.check_points,
                 "tol": self.tol, "constr_tol": self.constr_tol,
-                "feasibility_tol": self.feasibility_tol}
+                "feasibility_tol": self.feasibility_tol, "adaptive": self.adaptive,
+                "initial_points": self._initial_count(), "refine_tol": self.refine_tol}
 
     # ------------------------------------------------------------------ public
     def solve(self, problem) -> Solution:
@@ -411,10 +453,14 @@ class Bezier:
         results = self.solve_shapes(problem)
         best = self.best(results)
         sol = self.to_solution(problem, best)
-        sol.build_time_s = self._cache[id(problem)]["build_s"]
+        sol.build_time_s = self.build_time(problem)
         sol.info["candidates"] = [_summary(r) for r in results]
         sol.info["wall_time_s"] = time.perf_counter() - t0
         return sol
+
+    def build_time(self, problem) -> float:
+        """Wall time (s) spent building this problem's NLPs and IPOPT instances so far."""
+        return self._problem_cache(problem)["build_s"]
 
     @staticmethod
     def best(results: list[ShapeResult]) -> ShapeResult:
@@ -453,34 +499,100 @@ class Bezier:
         return results
 
     def solve_candidate(self, problem, cand, max_iter: int | None = None) -> ShapeResult:
-        """Fit the cubic guess of candidate (T, sweep, revs) to degree n and optimise it."""
-        nlp = self._nlp(problem)
-        solver = self._solver(nlp, max_iter or self.max_iter)
-        n, m = self.degree, self.check_points
-        tau = nlp["tau"]
+        """Fit the cubic guess of candidate (T, sweep, revs) to degree n and optimise it; with
+        ``adaptive``, add the worst dense-grid points and re-solve warm (see the class)."""
+        max_iter = max_iter or self.max_iter
+        n = self.degree
+        idx = self._initial_indices() if self.adaptive else None
+        nlp = self._nlp(problem, idx)
+        if self.scan_start and problem.tf_fixed is None:
+            cand = self._scan_start(problem, cand)
         r0, v0 = problem.departure_state()
         rf, vf = problem.arrival_state(cand.T)
         cubic = guesses.cubic_shape(r0, v0, rf, vf, cand.T, cand.sweep)
         fixed = boundary_points(cubic.q0, cubic.dq0, cubic.qf, cubic.dqf, n)
-        guess = BezierShape(fit_control_points(cubic, n, fixed, tau), cand.T)
+        guess = BezierShape(fit_control_points(cubic, n, fixed, nlp["tau"]), cand.T)
         ref = [float(cubic.qf[1]), cand.T, _mean_motion(rf, vf)]
         witness = self._witness_guess(problem.sail, nlp, guess) if nlp["witness"] else None
-        w0 = _initial_point(nlp, guess, witness)
-        t_solve = time.perf_counter()
-        res = solver(x0=w0, p=ref, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
-        solve_s = time.perf_counter() - t_solve
-        stats = solver.stats()
-        w = np.asarray(res["x"]).ravel()
-        tf = float(w[0])
-        shape = BezierShape(np.asarray(nlp["points"](tf, w[1:1 + 3 * (n - 3)], ref)), tf)
+        out = self._run(nlp, max_iter, _initial_point(nlp, guess, witness), ref)
+        iterations, solve_s, cpu_s, rounds = out["iterations"], out["solve_s"], out["cpu_s"], 0
+        converged, status = out["success"], out["status"]
+        shape = self._shape(nlp, out["x"], ref)
+        dist = self._distances(problem, shape)
+        while self.adaptive and converged and rounds < self.max_rounds:
+            add = _worst_points(dist, self.refine_tol, idx)
+            if add.size == 0:
+                break
+            rounds += 1
+            new_idx = np.union1d(idx, add)
+            new = self._nlp(problem, new_idx)
+            pos = np.searchsorted(new_idx, idx)  # where the old points sit in the new set
+            nc = nlp["nc"]
+            lam_g = np.zeros((len(new_idx), nc))
+            lam_g[pos] = np.asarray(out["lam_g"]).reshape(len(idx), nc)
+            x0 = np.asarray(out["x"]).ravel()
+            if new["witness"]:
+                wit = self._witness_guess(problem.sail, new, shape)
+                wit[pos] = x0[1 + 3 * (n - 3):].reshape(len(idx), -1)
+                x0 = np.concatenate([x0[:1 + 3 * (n - 3)], wit.ravel()])
+            lam_x = np.zeros(len(x0))
+            lam_x[:1 + 3 * (n - 3)] = np.asarray(out["lam_x"]).ravel()[:1 + 3 * (n - 3)]
+            warm = self._run(new, max_iter, x0, ref, lam_x=lam_x, lam_g=lam_g.ravel(), warm=True)
+            iterations += warm["iterations"]
+            solve_s += warm["solve_s"]
+            cpu_s += warm["cpu_s"]
+            if not warm["success"]:
+                # A warm start can stall where a cold one does not: retry from the guess.
+                w0 = _initial_point(new, guess, self._witness_guess(problem.sail, new, guess)
+                                    if new["witness"] else None)
+                warm = self._run(new, max_iter, w0, ref)
+                iterations += warm["iterations"]
+                solve_s += warm["solve_s"]
+                cpu_s += warm["cpu_s"]
+            if not warm["success"]:
+                status = (f"{warm['status']} in refinement round {rounds} ({len(new_idx)} check "
+                          f"points); kept the converged shape of round {rounds - 1}")
+                break
+            idx, nlp, out, status = new_idx, new, warm, warm["status"]
+            shape = self._shape(nlp, out["x"], ref)
+            dist = self._distances(problem, shape)
         return ShapeResult(
-            shape=shape, guess=guess, revs=cand.revs,
-            converged=bool(stats.get("success", False)),
-            status=str(stats.get("return_status", "unknown")),
-            iterations=int(stats.get("iter_count", -1)),
-            solve_time_s=solve_s,
-            feasibility=self.feasibility(problem, shape),
+            shape=shape, guess=guess, revs=cand.revs, converged=bool(converged), status=str(status),
+            iterations=int(iterations), solve_time_s=solve_s, solve_cpu_s=cpu_s,
+            feasibility=self._feasibility_dict(problem, shape, dist, len(nlp["tau"]), rounds),
         )
+
+    def _scan_start(self, problem, cand):
+        """The candidate's flight time moved to where its cubic demands the least excess over
+        S (a handful of flight times from 0.85 to 2 times the guess, the revolution count kept by
+        unwrapping the target's azimuth continuously, as the NLP does): a start IPOPT need
+        not first drag out of deep infeasibility (Dionysus 2030: every candidate converged,
+        against none of four from the guesses themselves). Only for a guess exceeding the
+        constraints by more than SCAN_ABOVE, and for sails with acceleration constraints."""
+        cache = self._problem_cache(problem)
+        excess = cache.get("excess")
+        if excess is None:
+            excess = cache["excess"] = _excess_function(problem.sail) or False
+        if excess is False:
+            return cand
+        r0, v0 = problem.departure_state()
+        lo, hi = problem.tf_bounds
+        tau = np.linspace(0.0, 1.0, 41)
+        rf0, vf0 = problem.arrival_state(cand.T)
+        th0, rate = math.atan2(rf0[1], rf0[0]), _mean_motion(rf0, vf0)
+        best = None
+        for T in np.unique(np.clip(cand.T * np.concatenate([[1.0], SCAN_FACTORS]), lo, hi)):
+            rf, vf = problem.arrival_state(T)
+            pred = rate * (T - cand.T)
+            dth = pred + (math.atan2(rf[1], rf[0]) - th0 - pred + math.pi) % (2 * math.pi) - math.pi
+            cubic = guesses.cubic_shape(r0, v0, rf, vf, T, cand.sweep + dth)
+            a, r = _required_on(problem.sail, BezierShape(_cubic_points(cubic), T), tau, cache["required"])
+            worst = float(np.max(np.asarray(excess.map(len(tau))(a.T, r[None, :]))))
+            if best is None and worst <= SCAN_ABOVE:
+                return cand  # the guess is good enough (Earth -> Mars: 3.5)
+            if best is None or worst < best[0] - 1e-12:
+                best = (worst, guesses.Candidate(float(T), float(cand.sweep + dth), cand.revs))
+        return best[1]
 
     def feasibility(self, problem, shape: BezierShape, points: int | None = None) -> dict:
         """The shape's required acceleration against S on a dense grid (DENSE_FACTOR m + 1).
@@ -488,16 +600,20 @@ class Bezier:
         ``max_violation``: the largest distance outside S as a fraction of the local
         a_c r_E / r; ``max_thrust``: the largest required |a| over the same scale.
         """
-        sail = problem.sail
         k = points or DENSE_FACTOR * self.check_points + 1
+        dist = self._distances(problem, shape, k)
+        return self._feasibility_dict(problem, shape, dist, None, None)
+
+    def _feasibility_dict(self, problem, shape, dist, enforced, rounds) -> dict:
+        sail = problem.sail
+        k = len(dist)
         tau = np.linspace(0.0, 1.0, k)
-        a, r = _required_on(sail, shape, tau, self._nlp(problem)["required"])
-        dist = np.array([sail.distance(a[i], r[i]) for i in range(k)])
+        a, r = _required_on(sail, shape, tau, self._problem_cache(problem)["required"])
         worst = int(np.argmax(dist))
         scale = np.asarray(sail.scale(r), dtype=float)
-        return {
+        out = {
             "dense_points": k,
-            "check_points": self.check_points,
+            "check_points": self.check_points if enforced is None else int(enforced),
             "max_violation": float(dist[worst]),
             "t_days_of_max_violation": float(tau[worst] * shape.T * TU_DAYS),
             "points_outside": int(np.sum(dist > self.feasibility_tol)),
@@ -505,6 +621,9 @@ class Bezier:
             "tolerance": self.feasibility_tol,
             "feasible": bool(dist[worst] <= self.feasibility_tol),
         }
+        if rounds is not None:
+            out["refinement_rounds"] = int(rounds)
+        return out
 
     def to_solution(self, problem, result: ShapeResult, segments: int | None = None) -> Solution:
         """The shape as a Solution: node states on the shape, controls the projected implied
@@ -515,7 +634,7 @@ class Bezier:
         """
         n_seg = segments or self.segments or self.check_points
         shape = result.shape
-        sol = shape_solution(problem, shape, n_seg, self.to_dict(), self._nlp(problem)["required"])
+        sol = shape_solution(problem, shape, n_seg, self.to_dict(), self._problem_cache(problem)["required"])
         sol.iterations = result.iterations
         sol.solve_time_s = result.solve_time_s
         sol.converged = result.feasible
@@ -535,6 +654,7 @@ class Bezier:
             sol.solver_status = result.status
         sol.info.update({
             "revs": result.revs,
+            "solve_cpu_s": result.solve_cpu_s,
             "feasibility": f,
             "segments": n_seg,
             "tf_guess_days": result.guess.T * TU_DAYS,
@@ -545,24 +665,53 @@ class Bezier:
         return sol
 
     # ------------------------------------------------------------------ internals
-    def _nlp(self, problem) -> dict:
-        """The NLP of this problem and settings, built once (one problem cached at a time)."""
-        key = id(problem)
-        cached = self._cache.get(key)
-        if cached is not None and cached["problem"] is problem:
-            return cached
+    def _dense_tau(self) -> np.ndarray:
+        return np.linspace(0.0, 1.0, DENSE_FACTOR * self.check_points + 1)
+
+    def _initial_count(self) -> int:
+        if not self.adaptive:
+            return self.check_points
+        return self.initial_points or min(self.check_points, max(INITIAL_POINTS, 3 * (self.degree + 1)))
+
+    def _initial_indices(self) -> np.ndarray:
+        """Dense-grid indices of the adaptive scheme's first check points, about uniform."""
+        k = DENSE_FACTOR * self.check_points
+        return np.unique(np.round(np.linspace(0, k, self._initial_count())).astype(int))
+
+    def _problem_cache(self, problem) -> dict:
+        """This problem's NLPs (by check-point set) and build time; one problem at a time,
+        which keeps memory flat in sweeps."""
+        cached = self._cache
+        if cached.get("problem") is not problem:
+            cached = {"problem": problem, "nlps": {}, "build_s": 0.0,
+                      "required": _required_function(problem.sail)}
+            self._cache = cached
+        return cached
+
+    def _nlp(self, problem, idx=None) -> dict:
+        """The NLP enforcing S at the dense-grid points ``idx``; None: the first check points
+        (with ``adaptive`` False the m uniform points tau_k = k / (m - 1) exactly)."""
+        if idx is None and self.adaptive:
+            idx = self._initial_indices()
+        cache = self._problem_cache(problem)
+        key = b"uniform" if idx is None else np.asarray(idx, dtype=np.int64).tobytes()
+        nlp = cache["nlps"].get(key)
+        if nlp is not None:
+            return nlp
         t_build = time.perf_counter()
-        nlp = _build(problem, self.degree, self.check_points)
-        nlp["problem"] = problem
+        tau = self.check_points if idx is None else self._dense_tau()[np.asarray(idx)]
+        nlp = _build(problem, self.degree, tau)
         nlp["solvers"] = {}
-        self._cache = {key: nlp}  # keeps memory flat in sweeps
+        if len(cache["nlps"]) >= 8:  # refinement sets are rarely reused: keep the first few
+            cache["nlps"].pop(next(iter(list(cache["nlps"])[1:])))
+        cache["nlps"][key] = nlp
         self._solver(nlp, self.max_iter)
-        nlp["build_s"] = time.perf_counter() - t_build
+        cache["build_s"] += time.perf_counter() - t_build
         return nlp
 
-    def _solver(self, nlp, max_iter: int):
-        """IPOPT on the NLP with an iteration limit (one instance per limit)."""
-        solver = nlp["solvers"].get(max_iter)
+    def _solver(self, nlp, max_iter: int, warm: bool = False):
+        """IPOPT on the NLP with an iteration limit (one instance per limit and start kind)."""
+        solver = nlp["solvers"].get((max_iter, warm))
         if solver is not None:
             return solver
         import casadi as ca
@@ -576,14 +725,58 @@ class Bezier:
             "ipopt.constr_viol_tol": self.constr_tol,
             "ipopt.acceptable_iter": 0,
             "ipopt.mu_strategy": "adaptive",
-            "ipopt.mu_oracle": "loqo",
+            "ipopt.mu_oracle": "quality-function",
         }
+        if warm:
+            opts.update({f"ipopt.{k}": v for k, v in REFINE_IPOPT.items()})
         opts.update({f"ipopt.{k}": v for k, v in self.ipopt_options.items()})
         if self.structured_derivatives:
             opts.update(nlp["options"])
         solver = ca.nlpsol("bezier", "ipopt", nlp["nlp"], opts)
-        nlp["solvers"][max_iter] = solver
+        nlp["solvers"][(max_iter, warm)] = solver
         return solver
+
+    def _run(self, nlp, max_iter, x0, ref, lam_x=None, lam_g=None, warm=False) -> dict:
+        """One IPOPT solve; its outcome, multipliers and wall time."""
+        solver = self._solver(nlp, max_iter, warm)
+        args = dict(x0=x0, p=ref, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
+        if lam_x is not None:
+            args.update(lam_x0=lam_x, lam_g0=lam_g)
+        t_solve, c_solve = time.perf_counter(), time.process_time()
+        res = solver(**args)
+        solve_s, cpu_s = time.perf_counter() - t_solve, time.process_time() - c_solve
+        stats = solver.stats()
+        return {"x": np.asarray(res["x"]).ravel(), "lam_x": np.asarray(res["lam_x"]).ravel(),
+                "lam_g": np.asarray(res["lam_g"]).ravel(), "solve_s": solve_s, "cpu_s": cpu_s,
+                "success": bool(stats.get("success", False)),
+                "status": str(stats.get("return_status", "unknown")),
+                "iterations": int(stats.get("iter_count", -1))}
+
+    def _shape(self, nlp, x, ref) -> BezierShape:
+        n = self.degree
+        tf = float(x[0])
+        return BezierShape(np.asarray(nlp["points"](tf, x[1:1 + 3 * (n - 3)], ref)), tf)
+
+    def _distances(self, problem, shape, k: int | None = None) -> np.ndarray:
+        """Distance outside S (fraction of a_c r_E / r) at k uniform tau (default the dense
+        grid). Points strictly inside S by the sail's own constraints (margin 1e-6) are 0
+        without the scalar geometry; the rest go through :meth:`SailModel.distance`."""
+        sail = problem.sail
+        cache = self._problem_cache(problem)
+        k = k or DENSE_FACTOR * self.check_points + 1
+        tau = np.linspace(0.0, 1.0, k)
+        a, r = _required_on(sail, shape, tau, cache["required"])
+        excess = cache.get("excess")
+        if excess is None:
+            excess = cache["excess"] = _excess_function(sail) or False
+        if excess is False:
+            todo = np.arange(k)
+        else:
+            todo = np.flatnonzero(np.asarray(excess.map(k)(a.T, r[None, :])).ravel() > -1e-6)
+        dist = np.zeros(k)
+        for i in todo:
+            dist[i] = sail.distance(a[i], r[i])
+        return dist
 
     @staticmethod
     def _witness_guess(sail, nlp, shape) -> np.ndarray:
@@ -596,6 +789,41 @@ class Bezier:
             out[i, 0] = min(max(kappa, lo), hi)
             out[i, 1:] = sail.d_from_angles(pitch, clock)
         return out
+
+
+def _cubic_points(cubic) -> np.ndarray:
+    """The cubic's Bezier control points (3, 4): exact, a cubic is its own degree-3 Bezier."""
+    return np.stack([cubic.q0, cubic.q0 + cubic.dq0 / 3, cubic.qf - cubic.dqf / 3, cubic.qf], axis=1)
+
+
+def _excess_function(sail):
+    """CasADi Function (a_RTN, r) -> the largest amount by which the sail's acceleration
+    constraints are exceeded (<= 0 inside S), or None for sails without them."""
+    import casadi as ca
+
+    a, r = ca.SX.sym("a", 3), ca.SX.sym("r")
+    cons = sail.accel_constraints(a, r)
+    if cons is None:
+        return None
+    terms = []
+    for e, lo, hi in cons:
+        if math.isfinite(lo):
+            terms.append(lo - e)
+        if math.isfinite(hi):
+            terms.append(e - hi)
+    return ca.Function("excess", [a, r], [ca.mmax(ca.vertcat(*terms))])
+
+
+def _worst_points(dist: np.ndarray, threshold: float, enforced) -> np.ndarray:
+    """Dense-grid indices to add: the local maxima of the excursion above ``threshold``
+    (each bump between check points contributes its peak), not already enforced."""
+    above = dist > threshold
+    if not above.any():
+        return np.zeros(0, dtype=int)
+    left = np.concatenate([[-np.inf], dist[:-1]])
+    right = np.concatenate([dist[1:], [-np.inf]])
+    peaks = np.flatnonzero(above & (dist >= left) & (dist > right))
+    return np.setdiff1d(peaks, enforced)
 
 
 def _required_on(sail, shape, tau, required=None):
@@ -633,7 +861,9 @@ def _summary(r: ShapeResult) -> dict:
     return {"revs": r.revs, "tf_guess_days": r.guess.T * TU_DAYS, "converged": r.converged,
             "status": r.status, "tf_days": r.shape.T * TU_DAYS, "feasible": r.feasible,
             "max_violation": r.feasibility["max_violation"], "iterations": r.iterations,
-            "solve_time_s": r.solve_time_s}
+            "solve_time_s": r.solve_time_s, "solve_cpu_s": r.solve_cpu_s,
+            "check_points": r.feasibility["check_points"],
+            "refinement_rounds": r.feasibility.get("refinement_rounds")}
 
 
 def _mean_motion(r, v) -> float:

@@ -15,9 +15,11 @@ import dataclasses
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..solution import Solution
 from ..units import TU_DAYS
-from .bezier import DEFAULT_DEGREE, Bezier
+from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
 from .direct import Direct
 
 
@@ -29,11 +31,18 @@ iterations from the Bezier shape against 41 from the cubic guess); a monotone ba
 cold search runs with the direct method's own defaults."""
 
 
-HYBRID_CHECK_POINTS = 50
-"""Check points of the Bezier stage: its shape is only a warm start (the direct stage enforces
-the attainable set on its own mesh), and IPOPT's cost grows with the number of constraint rows
-(Earth -> Mars, n = 12: 43 iterations and 0.2 CPU-s at m = 50 against 69 and 1.0 at m = 150,
-for flight times 0.01 d apart)."""
+HYBRID_CHECK_POINTS = DEFAULT_CHECK_POINTS
+"""Check points of the Bezier stage: the Bezier method's own (adaptive: its NLP enforces S at
+40 points plus the worst of the 1501-point grid, so the stage costs little; it used m = 50
+uniform points while every point was a constraint row)."""
+
+
+RIVAL_MARGIN = 0.05
+"""Bezier shapes of another revolution count with a flight time below 1.05 times the best
+(feasible) one's get a direct stage of their own, the better verified result kept. Dionysus
+2030: the feasible revs-2 shape (1495 d) leads the direct stage to 1312 d, the stalled revs-1
+shape (1268 d) to the direct method's own 1262 d. Didymos' families (980 and 1077 d) and
+Mars' (504 and 1142 d) are further apart: one direct stage."""
 
 
 @dataclass
@@ -43,6 +52,8 @@ class Hybrid:
 
     ``bezier`` / ``direct``: full settings objects, when given, override the shortcuts.
     ``fallback``: run the direct method's cold search when the warm start does not verify.
+    ``rival_margin``: also start the direct stage from feasible shapes of other revolution
+    counts this close (fraction) to the best shape's flight time, keeping the better result.
     """
 
     degree: int = DEFAULT_DEGREE
@@ -51,6 +62,7 @@ class Hybrid:
     segments: int | None = None
     verbose: bool = False
     fallback: bool = True
+    rival_margin: float = RIVAL_MARGIN
     bezier: Bezier | None = None
     direct: Direct | None = None
 
@@ -66,30 +78,34 @@ class Hybrid:
 
     def to_dict(self) -> dict:
         return {"name": self.name, "bezier": self.bezier.to_dict(), "direct": self.direct.to_dict(),
-                "fallback": self.fallback}
+                "fallback": self.fallback, "rival_margin": self.rival_margin}
 
     def solve(self, problem) -> Solution:
         t0 = time.perf_counter()
         shape_problem = _free_throttle(problem)
         results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
-        bez_build = self.bezier._nlp(shape_problem)["build_s"]
+        bez_build = self.bezier.build_time(shape_problem)
         bez_solve = sum(r.solve_time_s for r in results)
         bez_wall = time.perf_counter() - t0
         stage = {
             "tf_days": best.shape.T * TU_DAYS, "revs": best.revs, "converged": best.converged,
             "feasible": best.feasible, "max_violation": best.feasibility["max_violation"],
             "iterations": sum(r.iterations for r in results), "build_time_s": bez_build,
-            "solve_time_s": bez_solve, "wall_time_s": bez_wall,
+            "solve_time_s": bez_solve, "solve_cpu_s": sum(r.solve_cpu_s for r in results),
+            "wall_time_s": bez_wall,
             "relaxed_throttle": shape_problem is not problem,
             "candidates": [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS, "feasible": r.feasible,
-                            "iterations": r.iterations} for r in results],
+                            "iterations": r.iterations,
+                            "check_points": r.feasibility["check_points"]} for r in results],
         }
-        sol = self.direct.solve_shape(problem, best.shape, best.shape.sweep)
-        sol.info.update({"revs": best.revs, "warm_start": "bezier"})
-        if sol.converged and not sol.verified and self.direct.segments is None:
-            sol = self.direct.refine(problem, sol)  # a mesh too coarse for the transcription error
-            sol.info["warm_start"] = "bezier"
+        sol = self._from_shape(problem, best)
+        rivals = _rivals(results, best, self.rival_margin)
+        stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
+        for rival in rivals:
+            other = self._from_shape(problem, rival)
+            if _better(other, sol):
+                sol = other
         if not sol.verified and self.fallback:
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
             cold = dataclasses.replace(self.direct, ipopt_options=own).solve(problem)
@@ -105,6 +121,34 @@ class Hybrid:
         sol.solve_time_s += bez_solve
         sol.info["wall_time_s"] = time.perf_counter() - t0
         return sol
+
+
+    def _from_shape(self, problem, result) -> Solution:
+        """The direct stage from one Bezier shape (refined when it converges but misses)."""
+        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep)
+        sol.info.update({"revs": result.revs, "warm_start": "bezier"})
+        if sol.converged and not sol.verified and self.direct.segments is None:
+            sol = self.direct.refine(problem, sol)  # a mesh too coarse for the transcription error
+            sol.info["warm_start"] = "bezier"
+        sol.info["bezier_tf_days"] = result.shape.T * TU_DAYS
+        return sol
+
+
+def _rivals(results, best, margin: float) -> list:
+    """Shapes of other revolution counts (per count its feasible one, else its shortest)
+    whose flight time is below the best shape's times (1 + margin): the Bezier ranking cannot
+    tell such families apart (its flight times run 0.1 % to 17 % above the direct optima, and
+    a count whose NLP stalled may still be the better family), so the direct stage decides."""
+    if not best.feasible:
+        return []
+    out = {}
+    for r in results:
+        if r.revs == best.revs or not np.isfinite(r.shape.T) or r.shape.T > best.shape.T * (1.0 + margin):
+            continue
+        key = (0 if r.feasible else 1, r.shape.T)
+        if r.revs not in out or key < out[r.revs][0]:
+            out[r.revs] = (key, r)
+    return [r for _, r in sorted(out.values(), key=lambda kr: kr[0])]
 
 
 def _better(a: Solution, b: Solution) -> bool:
