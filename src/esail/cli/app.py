@@ -163,7 +163,7 @@ def transfer(
     ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
     method: Optional[str] = typer.Option(None, "--method", help="Solution method: direct, bezier or hybrid (Bezier, then direct from its shape). Default: esail.methods.DEFAULT_METHOD."),
     degree: Optional[int] = typer.Option(None, "--degree", help="Bezier degree of each coordinate (bezier, hybrid; default 12)."),
-    check_points: Optional[int] = typer.Option(None, "--check-points", help="Points where the Bezier shape's thrust must be attainable (default 150 for bezier, 50 for the hybrid's warm-start shape)."),
+    check_points: Optional[int] = typer.Option(None, "--check-points", help="Resolution m of the Bezier shape's feasibility check: S is measured on 10 m + 1 points and enforced at the worst of them (default 150)."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1], coasting allowed) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
