@@ -6,6 +6,7 @@ dates the repair pass re-solved, and the best date and flight time. Not part of 
 suite. The figures depend on the machine's load: the script prints the load average too.
 
     .venv/bin/python bench/window.py [--from 2028-01-01] [--to 2030-12-31] [--step 5] [--workers 1,2]
+                                        [--method hybrid|direct|bezier] [--chain N]
 """
 
 from __future__ import annotations
@@ -55,10 +56,13 @@ def main():
     ap.add_argument("--step", type=float, default=5.0)
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--refine", type=int, default=3)
+    ap.add_argument("--method", default="hybrid", choices=["hybrid", "direct", "bezier"],
+                    help="as esail window --method (default: its default, hybrid)")
+    ap.add_argument("--chain", type=int, default=None, help="dates per chain (default: as esail window)")
     ap.add_argument("--store", default=None, help="SQLite file per run (suffix -wN); default in memory")
     args = ap.parse_args()
     dates = date_grid(args.start, args.stop, args.step)
-    tmpl = template("earth", "mars", ac=1.0, method="direct", sail="esail", throttle="free",
+    tmpl = template("earth", "mars", ac=1.0, method=args.method, sail="esail", throttle="free",
                     alpha_max=90.0, max_days=None, segments=None)
     print(f"Earth -> Mars, a_c 1 mm/s^2, {args.start} .. {args.stop} every {args.step:g} d: {len(dates)} dates; "
           f"{os.cpu_count()} cores, load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
@@ -77,7 +81,8 @@ def main():
         path = ":memory:" if args.store is None else f"{args.store}-w{n}.sqlite"
         with Store(path) as store, open_executor(workers=n) as ex:
             cpu0 = tree_cpu_s()
-            res = window(tmpl, dates, store, ex, step_days=args.step, refine_count=args.refine, on_event=event)
+            res = window(tmpl, dates, store, ex, step_days=args.step, refine_count=args.refine,
+                         chain_length=args.chain, on_event=event)
             cpu = tree_cpu_s() - cpu0  # before the workers exit
         wall = time.perf_counter() - t0
         grid = res["grid"]

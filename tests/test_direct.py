@@ -151,3 +151,31 @@ def test_reference_transfer_converges_and_verifies(target, depart, lo_days, hi_d
     sol = esail.solve(Rendezvous(target, depart=depart, sail=ESail(1.0)))
     assert sol.verified, (sol.verdict(), sol.info.get("candidates"))
     assert lo_days < sol.tf_days < hi_days
+
+
+def test_continuation_restarts_from_the_exact_point_and_reuses_the_solver(earth_mars):
+    """A neighbouring date restarts IPOPT from the earlier solution's own point and multipliers,
+    read back from JSON, on the same IPOPT instance (the epoch is an NLP parameter)."""
+    from esail.methods import direct as direct_module
+
+    back = esail.Solution.from_json(earth_mars.to_json())
+    point = back.nlp_point
+    assert point["segments"] == len(earth_mars.kappa) and point["degree"] == 3
+    np.testing.assert_array_equal(point["x"], earth_mars.nlp_point["x"])  # exact round trip
+    np.testing.assert_array_equal(point["lam_g"], earth_mars.nlp_point["lam_g"])
+    method = esail.Direct()
+    later = Rendezvous("mars", depart=earth_mars.departure_et + 5 * 86400.0, sail=ESail(1.0))
+    first = method.solve_from_solution(later, back)
+    assert first.info["warm_start"] == "solution (exact point)"
+    assert first.verified, first.verification
+    # Five days later the optimum is about five days shorter (the arrival barely moves), and a
+    # cold solve from the automatic guesses finds the same flight time.
+    cold = esail.Direct(candidates=1).solve(later)
+    assert first.tf_days == pytest.approx(cold.tf_days, rel=2e-3)
+    assert first.iterations < cold.iterations
+    built = {key: id(solver) for key, solver in direct_module._SOLVERS.items()}
+    again = method.solve_from_solution(
+        Rendezvous("mars", depart=earth_mars.departure_et + 10 * 86400.0, sail=ESail(1.0)), first)
+    assert again.verified
+    # no new IPOPT instance: the same keys, the same objects
+    assert {key: id(solver) for key, solver in direct_module._SOLVERS.items()} == built

@@ -21,7 +21,7 @@ def window(
     date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
     step: float = typer.Option(10.0, "--step", help="Days between departure dates."),
     ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
-    method: str = typer.Option("direct", "--method", help="Solution method: direct (warm-started from the neighbouring case), hybrid or bezier."),
+    method: str = typer.Option("hybrid", "--method", help="Solution method: hybrid (cold dates Bezier then direct, the others warm-started from their neighbour), direct (the same with the direct method's own guesses) or bezier (every date from its own shapes)."),
     throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
     alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
     kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
@@ -30,7 +30,7 @@ def window(
     candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
     max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
     refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
-    chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every date a cold solve)."),
+    chain: Optional[int] = typer.Option(None, "--chain", help="Dates per continuation chain (default: the dates in two chains per worker, at least 12 a chain; 1: every date a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for window.csv, window.json, window.png, the store and best/."),
@@ -57,7 +57,7 @@ def window(
     dates = date_grid(date_from, date_to, step)
     if refine < 0:
         raise InputError(f"--refine {refine}: give 0 (off) or a positive number of minima to refine.")
-    if chain < 1:
+    if chain is not None and chain < 1:
         raise InputError(f"--chain {chain}: use at least 1 date per continuation chain.")
     out_dir = sw.check_out_dir(out)
     if report and out_dir is None:

@@ -122,6 +122,20 @@ class Hybrid:
         sol.info["wall_time_s"] = time.perf_counter() - t0
         return sol
 
+    @property
+    def max_iter(self) -> int:
+        """The direct stage's IPOPT iteration cap."""
+        return self.direct.max_iter
+
+    def solve_from_solution(self, problem, previous: Solution, max_iter=None) -> Solution:
+        """Continuation (a launch window's next date): the direct stage alone, warm-started from
+        ``previous`` (:meth:`Direct.solve_from_solution`); a neighbour's solution is a better
+        start than a Bezier shape. Sweeps fall back to :meth:`solve` when it does not verify."""
+        sol = self.direct.solve_from_solution(problem, previous, max_iter=max_iter)
+        if sol.converged and not sol.verified and self.direct.segments is None:
+            sol = self.direct.refine(problem, sol)
+        sol.method = self.to_dict()
+        return sol
 
     def _from_shape(self, problem, result) -> Solution:
         """The direct stage from one Bezier shape (refined when it converges but misses)."""

@@ -55,8 +55,8 @@ def build_problem(case: Case):
 def build_method(case: Case):
     """The method a case names; the direct settings also set the hybrid's direct stage.
 
-    Only the direct method warm-starts from a neighbour's solution (continuation); the
-    Bezier and hybrid methods start from their own shapes at every case.
+    The direct and hybrid methods warm-start from a neighbour's solution (continuation; the
+    hybrid then runs its direct stage alone); the Bezier method starts from its own shapes.
     """
     from ..methods import Bezier, Direct, Hybrid
 

@@ -21,6 +21,8 @@ Dask cluster and resumes from its store like a survey.
 
 from __future__ import annotations
 
+import math
+
 from ..epochs import et_to_iso
 from ..units import DAY_S
 from .cases import DEFAULT_CHAIN_LENGTH, Case, date_chains
@@ -122,6 +124,14 @@ def refine(template: Case, grid: list[dict], window: tuple[float, float], step_d
     return [store.row(k) for k in keys]
 
 
+def auto_chain_length(dates: int, slots: int) -> int:
+    """Dates per chain: two chains per worker slot (each starts with a cold solve, which costs
+    tens of warm-started dates: Earth -> Mars 2028, 19-63 s cold against 0.4-1 s warm), and at
+    least ``DEFAULT_CHAIN_LENGTH``. The repair pass re-solves dates a chain carried into a worse
+    family."""
+    return max(DEFAULT_CHAIN_LENGTH, math.ceil(dates / (2 * max(1, slots))))
+
+
 def best_row(*groups) -> dict | None:
     """The verified row with the shortest flight across the given row lists."""
     rows = [r for g in groups for r in g if r and r["status"] == "verified" and r["tf_days"] is not None]
@@ -129,9 +139,14 @@ def best_row(*groups) -> dict | None:
 
 
 def window(template: Case, dates: list[float], store, executor, *, step_days: float,
-           refine_count: int = DEFAULT_REFINE, chain_length: int = DEFAULT_CHAIN_LENGTH,
+           refine_count: int = DEFAULT_REFINE, chain_length: int | None = None,
            retry_failed: bool = False, on_event=None) -> dict:
-    """Scan then refine. Returns {"grid", "refined", "best", "notes"} (rows are dicts)."""
+    """Scan then refine. Returns {"grid", "refined", "best", "notes"} (rows are dicts).
+
+    ``chain_length`` None: :func:`auto_chain_length`.
+    """
+    if chain_length is None:
+        chain_length = auto_chain_length(len(dates), executor.slots)
     grid = scan(template, dates, store, executor, chain_length=chain_length,
                 retry_failed=retry_failed, on_event=on_event)
     notes = []
