@@ -84,6 +84,14 @@ class Solution:
     def verified(self) -> bool:
         return bool(self.verification and self.verification.get("passed"))
 
+    @property
+    def rank(self) -> tuple:
+        """Sort key, best first: converged and verified; verified only (a feasible trajectory
+        the solver stopped on before proving it optimal); converged only; failed. Then the
+        shorter flight."""
+        grade = (0 if self.converged else 1) if self.verified else (2 if self.converged else 3)
+        return grade, self.tf
+
     def verify(self) -> dict:
         """Re-integrate the control history independently (DOP853) and store the figures."""
         from .verify import verify

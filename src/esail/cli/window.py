@@ -30,7 +30,7 @@ def window(
     candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
     max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
     refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
-    chain: Optional[int] = typer.Option(None, "--chain", help="Dates per continuation chain (default: the dates in two chains per worker, at least 12 a chain; 1: every date a cold solve)."),
+    chain: Optional[int] = typer.Option(None, "--chain", help="Dates per continuation chain (default: the dates in 4 chains, at least 12 a chain; 1: every date a cold solve)."),
     workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for window.csv, window.json, window.png, the store and best/."),

@@ -106,7 +106,7 @@ class Hybrid:
             other = self._from_shape(problem, rival)
             if _better(other, sol):
                 sol = other
-        if not sol.verified and self.fallback:
+        if not (sol.verified and sol.converged) and self.fallback:
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
             cold = dataclasses.replace(self.direct, ipopt_options=own).solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
@@ -166,9 +166,8 @@ def _rivals(results, best, margin: float) -> list:
 
 
 def _better(a: Solution, b: Solution) -> bool:
-    """Order: verified before converged before failed; then the shorter flight."""
-    rank = lambda s: (0 if s.verified else 1 if s.converged else 2, s.tf)  # noqa: E731
-    return rank(a) < rank(b)
+    """Order: :attr:`Solution.rank`."""
+    return a.rank < b.rank
 
 
 def _free_throttle(problem):

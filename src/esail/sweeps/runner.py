@@ -81,11 +81,6 @@ def supports_free_departure() -> bool:
     return any(f.name == "depart_between" for f in dataclasses.fields(Rendezvous))
 
 
-def _rank(sol):
-    # verified before converged before failed; then the shorter flight
-    return (0 if sol.verified else 1 if sol.converged else 2, sol.tf)
-
-
 _INTERRUPT = {"requested": False}
 
 
@@ -113,10 +108,10 @@ def solve_with_policy(problem, method, warm, policy: str = "fallback"):
     first = method.solve_from_solution(problem, warm, max_iter=min(WARM_MAX_ITER, method.max_iter))
     if _interrupted():
         raise KeyboardInterrupt
-    if policy == "fallback" and first.verified:
+    if policy == "fallback" and first.verified and first.converged:
         return first, "previous"
     second = method.solve(problem)
-    return (first, "previous") if _rank(first) <= _rank(second) else (second, "previous+cold")
+    return (first, "previous") if first.rank <= second.rank else (second, "previous+cold")
 
 
 def solve_case(case: Case, warm_json: str | None = None, policy: str = "fallback") -> dict:

@@ -124,12 +124,18 @@ def refine(template: Case, grid: list[dict], window: tuple[float, float], step_d
     return [store.row(k) for k in keys]
 
 
-def auto_chain_length(dates: int, slots: int) -> int:
-    """Dates per chain: two chains per worker slot (each starts with a cold solve, which costs
-    tens of warm-started dates: Earth -> Mars 2028, 19-63 s cold against 0.4-1 s warm), and at
-    least ``DEFAULT_CHAIN_LENGTH``. The repair pass re-solves dates a chain carried into a worse
-    family."""
-    return max(DEFAULT_CHAIN_LENGTH, math.ceil(dates / (2 * max(1, slots))))
+WINDOW_CHAINS = 4
+"""Chains a window's dates are split into by default (see :func:`auto_chain_length`)."""
+
+
+def auto_chain_length(dates: int) -> int:
+    """Dates per chain: the window in ``WINDOW_CHAINS`` chains, at least ``DEFAULT_CHAIN_LENGTH``
+    dates each. Each chain starts with a cold solve, which costs tens of warm-started dates
+    (Earth -> Mars 2028, direct: 19-63 s cold against 0.4-1 s warm), and the repair pass
+    re-solves dates a chain carried into a worse family. The length depends on the dates
+    only, never on the workers, so a window gives the same numbers wherever it runs; four
+    chains keep two workers busy (the runner has up to two chains per worker in flight)."""
+    return max(DEFAULT_CHAIN_LENGTH, math.ceil(dates / WINDOW_CHAINS))
 
 
 def best_row(*groups) -> dict | None:
@@ -146,7 +152,7 @@ def window(template: Case, dates: list[float], store, executor, *, step_days: fl
     ``chain_length`` None: :func:`auto_chain_length`.
     """
     if chain_length is None:
-        chain_length = auto_chain_length(len(dates), executor.slots)
+        chain_length = auto_chain_length(len(dates))
     grid = scan(template, dates, store, executor, chain_length=chain_length,
                 retry_failed=retry_failed, on_event=on_event)
     notes = []
