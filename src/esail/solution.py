@@ -48,8 +48,9 @@ class Solution:
     info: dict = field(default_factory=dict)
     nlp_point: dict | None = None
     """The solver's own final point, for an exact warm restart of the same NLP: the direct
-    method's {"segments", "degree", "free_departure", "x", "lam_x", "lam_g"} (arrays of
-    floats: variables and multipliers, canonical units). None for other methods."""
+    method's {"segments", "degree", "free_departure", "lifted_controls", "departure_et", "x",
+    "lam_x", "lam_g"} (arrays of floats: variables and multipliers, canonical units). None for
+    other methods."""
 
     # ---------------------------------------------------------------- derived
     @property

@@ -210,7 +210,8 @@ class Direct:
         point = previous.nlp_point
         n_seg = self.segments or len(previous.kappa)
         if (point is not None and point.get("segments") == n_seg and point.get("degree") == self.degree
-                and point.get("free_departure") == (problem.depart_offset_bounds is not None)):
+                and point.get("free_departure") == (problem.depart_offset_bounds is not None)
+                and point.get("lifted_controls") == uses_lifted_controls(problem)):
             sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm)
             sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution (exact point)"})
             return sol
@@ -228,16 +229,17 @@ class Direct:
         controls = x[NX * n_pts: NX * n_pts + 4 * point["segments"]].reshape((-1, 4))
         return self.solve_from_guess(problem, states, controls, float(x[NX * n_pts + 4 * point["segments"]]),
                                      max_iter=max_iter, extra_options=extra_options,
-                                     multipliers=(point["lam_x"], point["lam_g"]),
+                                     multipliers=(point["lam_x"], point["lam_g"]), nlp_controls=True,
                                      departure_shift=((point["departure_et"] - problem.et0) / TU_S
                                                       if point["free_departure"] else 0.0))
 
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
                          extra_options=None, verify=True, multipliers=None,
-                         departure_shift=0.0) -> Solution:
+                         departure_shift=0.0, nlp_controls=False) -> Solution:
         """Solve from mesh-point states (N (degree+1) + 1, 7), controls (N, 4) = (kappa, d), the
         Sundman constant and (optionally) IPOPT's multipliers (lam_x, lam_g) and, with a free
-        departure, the departure shift (TU)."""
+        departure, the departure shift (TU). ``nlp_controls``: the controls are already in the
+        NLP's own (lifted) form, as in a ``Solution.nlp_point``."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
         opts = {
@@ -253,7 +255,8 @@ class Direct:
         }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
         solver, nlp = _solver(problem, n_seg, self.degree, opts)
-        w0 = np.concatenate([x_guess.T.ravel(order="F"), u_guess.T.ravel(order="F"), [c_guess]])
+        u0 = u_guess if nlp_controls else lift(problem, u_guess)
+        w0 = np.concatenate([x_guess.T.ravel(order="F"), u0.T.ravel(order="F"), [c_guess]])
         free_departure = problem.depart_offset_bounds is not None
         if free_departure:
             w0 = np.append(w0, departure_shift)
@@ -267,7 +270,7 @@ class Direct:
         n_pts = nlp["n_pts"]
         W = w[: NX * n_pts].reshape((n_pts, NX))
         X = W[:: self.degree + 1]  # the segment boundaries
-        U = w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4))
+        U = unlift(problem, w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4)))
         c_opt = float(w[NX * n_pts + 4 * n_seg])
         if free_departure:
             # The answer is a fixed-departure problem at the optimised epoch, verified as such.
@@ -275,6 +278,7 @@ class Direct:
             problem = problem.at_departure(et_opt)
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
         sol.nlp_point = {"segments": n_seg, "degree": self.degree, "free_departure": free_departure,
+                         "lifted_controls": uses_lifted_controls(problem),
                          "departure_et": et_opt if free_departure else problem.et0, "x": w, "lam_x": np.asarray(res["lam_x"]).ravel(),
                          "lam_g": np.asarray(res["lam_g"]).ravel()}
         if free_departure:
@@ -430,7 +434,8 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
     cs = ca.SX.sym("c")
     r, v = xs[:3], xs[3:6]
     rn = ca.norm_2(r)
-    acc = rtn_to_inertial(sail.accel_rtn(us[0], us[1:4], rn), r, v)
+    accel = sail.accel_rtn_lifted if uses_lifted_controls(problem) else sail.accel_rtn
+    acc = rtn_to_inertial(accel(us[0], us[1:4], rn), r, v)
     rd, vd = state_derivative(r, v, acc)
     wgt = cs * rn**1.5
     f = ca.Function("f", [xs, us, cs], [ca.vertcat(rd * wgt, vd * wgt, wgt)])
@@ -448,7 +453,7 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
             eqs.append(slope - h * f(P[j], U[:, k], Cs))
         end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
         eqs.append(end - W[:, (k + 1) * (degree + 1)])
-    cons = sail.nlp_constraints(us[0], us[1:4])
+    cons = _control_constraints(problem, us[0], us[1:4])
     gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
     gset = [gfun(U[:, k]) for k in range(n_seg)]
     tf = W[6, n_pts - 1]
@@ -469,7 +474,7 @@ def _bounds(problem, n_seg: int, degree: int) -> dict:
     """Variable and constraint bounds of :func:`_symbolic`'s NLP for ``problem``."""
     sail = problem.sail
     n_pts = n_seg * (degree + 1) + 1
-    cons = sail.nlp_constraints(*_placeholder_controls())
+    cons = _control_constraints(problem, *_placeholder_controls())
     shift = problem.depart_offset_bounds
     n_dyn = NX * degree * n_seg + NX * n_seg
     n_term = 6 if shift is None else 12
@@ -488,7 +493,8 @@ def _bounds(problem, n_seg: int, degree: int) -> dict:
     if problem.tf_fixed is not None:
         xlo[-1, 6] = xhi[-1, 6] = problem.tf_fixed
     k_lo, k_hi = sail.kappa_bounds
-    ulo = np.tile([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0], (n_seg, 1))
+    ulo = np.tile([k_lo, -1.0 if uses_lifted_controls(problem) else sail.d_lower_bound_radial(), -1.0, -1.0],
+                  (n_seg, 1))
     uhi = np.tile([k_hi, 1.0, 1.0, 1.0], (n_seg, 1))
     lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
     ubx = np.concatenate([xhi.ravel(), uhi.ravel(), [1e4]])
@@ -496,6 +502,44 @@ def _bounds(problem, n_seg: int, degree: int) -> dict:
         lbx = np.append(lbx, shift[0])
         ubx = np.append(ubx, shift[1])
     return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": problem.epoch_tu, "n_pts": n_pts}
+
+
+def uses_lifted_controls(problem) -> bool:
+    """Whether the NLP's controls are (kappa, w = kappa d) rather than (kappa, d).
+
+    The lifted form makes the acceleration linear in the controls and the attainable set a
+    convex cone: IPOPT then needs Hessian regularisation in far fewer iterations (Earth ->
+    Mars on 120 segments: 47 of 107 iterations against 161 of 163, 3.9 against 7.1 CPU-s;
+    Didymos' first guess 3.9 against 10.0 CPU-s, the same optimum). It applies where the sail
+    has such a form (the E-sail with a free throttle) and the flight time is free: its smooth
+    cone keeps kappa >= 1e-5 (a pure coast of 250 d becomes 4e-6 longer; with 1e-6 Earth -> Mars
+    on 60 segments did not converge), and a fixed-time problem may need exact coasting.
+    """
+    return bool(problem.sail.lifted and problem.tf_fixed is None)
+
+
+def _control_constraints(problem, kappa, d):
+    """The attainable set in the NLP's control form."""
+    sail = problem.sail
+    if uses_lifted_controls(problem):
+        return sail.nlp_constraints_lifted(kappa, d)
+    return sail.nlp_constraints(kappa, d)
+
+
+def lift(problem, u: np.ndarray) -> np.ndarray:
+    """Controls (kappa, d) per row -> the NLP's form."""
+    if not uses_lifted_controls(problem):
+        return u
+    return np.column_stack([u[:, 0], u[:, :1] * u[:, 1:]])
+
+
+def unlift(problem, u: np.ndarray) -> np.ndarray:
+    """The NLP's controls per row -> (kappa, d), |d| <= 1 even where an unconverged iterate
+    has |w| > kappa (its acceleration is then projected onto S, like any such control)."""
+    if not uses_lifted_controls(problem):
+        return u
+    scale = np.maximum(np.maximum(u[:, :1], np.linalg.norm(u[:, 1:], axis=1, keepdims=True)), 1e-300)
+    return np.column_stack([u[:, 0], u[:, 1:] / scale])
 
 
 def _placeholder_controls():

@@ -100,6 +100,22 @@ class SailModel(ABC):
         """
         return None
 
+    # ------------------------------------------------- lifted solver form (optional)
+    @property
+    def lifted(self) -> bool:
+        """Whether NLPs may use the lifted controls (kappa, w = kappa d): the acceleration is
+        then linear in the controls and the attainable set a convex cone, which IPOPT needs
+        far fewer Hessian regularisations for (see :meth:`ESail.nlp_constraints_lifted`)."""
+        return False
+
+    def accel_rtn_lifted(self, kappa, w, r):
+        """Lifted form: RTN acceleration for throttle kappa and w = kappa d (NumPy or CasADi)."""
+        raise NotImplementedError(f"{type(self).__name__} has no lifted control form.")
+
+    def nlp_constraints_lifted(self, kappa, w) -> list[tuple[object, float, float]]:
+        """Lifted form: constraints (expression, lower, upper) keeping (kappa, w) in the set."""
+        raise NotImplementedError(f"{type(self).__name__} has no lifted control form.")
+
     @abstractmethod
     def d_lower_bound_radial(self) -> float:
         """Simple lower bound on d_R implied by the pitch cap (-1 when it does not bind)."""

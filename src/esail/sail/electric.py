@@ -22,6 +22,8 @@ CONE_HALF_ANGLE = math.asin(1.0 / 3.0)
 """Half-angle of the E-sail's attainable cone (rad), 19.47 deg."""
 PITCH_AT_CONE_EDGE = math.atan(math.sqrt(2.0))
 """Pitch angle whose thrust lies on the cone's edge (rad), 54.74 deg."""
+LIFT_EPS = 1e-10
+"""Smoothing of the lifted control constraint (:meth:`ESail.nlp_constraints_lifted`)."""
 
 
 def thrust_angle(pitch: float) -> float:
@@ -75,6 +77,30 @@ class ESail(SailModel):
             # The cap narrows the cone: |a_perp| <= tan(gamma) a_R, written in d (kappa cancels).
             t2 = math.tan(self.cone_angle) ** 2
             out.append((d[1] ** 2 + d[2] ** 2 - t2 * (3.0 + d[0]) ** 2, -math.inf, 0.0))
+        return out
+
+    @property
+    def lifted(self) -> bool:
+        return self.throttle == "free"
+
+    def accel_rtn_lifted(self, kappa, w, r):
+        e_r = m.vec(1.0, 0.0, 0.0) if m.is_symbolic(w) else np.array([1.0, 0.0, 0.0])
+        return (self.ac / r) * (0.75 * kappa * e_r + 0.25 * w)
+
+    def nlp_constraints_lifted(self, kappa, w):
+        """|w| <= kappa (and the pitch cap's narrower cone), as convex second-order cones.
+
+        Written sqrt(|w|^2 + LIFT_EPS) <= kappa, a cone shrunk inwards so it is smooth where
+        the sail coasts: the throttle keeps kappa >= 1e-5 (a thrust of 1e-5 a_c, which the
+        verification integrates like any other) and |d| = |w| / kappa stays below 1, so the
+        controls never leave S. (Exact coasting, kappa = 0, needs the unlifted form: see
+        :func:`esail.methods.direct.uses_lifted_controls`.)
+        """
+        out = [(m.sqrt(m.dot(w, w) + LIFT_EPS) - kappa, -math.inf, 0.0)]
+        if self.alpha_max < PITCH_AT_CONE_EDGE:
+            t = math.tan(self.cone_angle)
+            out.append((m.sqrt(w[1] ** 2 + w[2] ** 2 + LIFT_EPS) - t * (3.0 * kappa + w[0]),
+                        -math.inf, 0.0))
         return out
 
     def accel_constraints(self, a_rtn, r):
