@@ -49,6 +49,8 @@ def note(sol) -> str:
         return f"  violation {f['max_violation']:.1e}, {len(sol.info['candidates'])} candidates"
     if sol.method["name"] == "hybrid":
         b = sol.info["bezier"]
+        if b is None:
+            return f"  bezier skipped, warm start: {sol.info.get('warm_start')}"
         return (f"  bezier {b['tf_days']:.1f} d {'feasible' if b['feasible'] else 'infeasible'} "
                 f"{b['wall_time_s']:.1f} s, warm start: {sol.info.get('warm_start')}")
     return ""

@@ -80,6 +80,13 @@ class Direct:
     def solve(self, problem) -> Solution:
         """Solve the problem from automatic guesses; return the best verified solution."""
         sail = problem.sail
+        if self.revs is None and self.segments is None:
+            from . import continuation  # thrust-dominated far targets (docs/direct.md)
+
+            if continuation.applies(problem):
+                sol = continuation.solve(self, problem)
+                if sol.verified:
+                    return sol
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]

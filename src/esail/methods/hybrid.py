@@ -70,6 +70,18 @@ class Hybrid:
 
     def solve(self, problem) -> Solution:
         t0 = time.perf_counter()
+        from . import continuation
+
+        if self.revs is None and self.direct.segments is None and continuation.applies(problem):
+            # A thrust-dominated far target: no Bezier shape is a usable warm start there
+            # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
+            # the direct method's phase-free continuation is the path (docs/direct.md).
+            own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
+            sol = dataclasses.replace(self.direct, ipopt_options=own).solve(problem)
+            sol.method = self.to_dict()
+            sol.info["bezier"] = None
+            sol.info["wall_time_s"] = time.perf_counter() - t0
+            return sol
         shape_problem = _free_throttle(problem)
         results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)

@@ -1,0 +1,300 @@
+"""Phase-free continuation: the direct method's path to far, thrust-dominated targets.
+
+Why (measured on Earth -> Jupiter 2031-01-01, a_c = 1 mm/s^2, docs/direct.md): where the
+sail's thrust is comparable with the Sun's gravity (a_c r_E / r over mu / r^2, i.e. a_c r in
+canonical units, is 0.88 at Jupiter), the transfer is not a quasi-Keplerian spiral: the
+sail crosses to 5.2 AU in about one revolution and then throttles down. The cubic guess with
+the natural revolution count is then far from any solution, and the full rendezvous NLP from
+it stalls (IPOPT's steps collapse while it hunts for feasibility). Each stage below starts
+from a dynamically consistent trajectory (the previous stage's solution) with a small
+terminal mismatch, and the arrival phase is left free until the orbit has been reached:
+
+1. Orbit transfers to circular orbits of growing radius R (about 1 AU steps, from 1.5 r_dep to
+   the target's semi-major axis; the circles' plane tilts from the ecliptic towards the
+   target's), the arrival phase free (the target is the circle's point at t + delta, with
+   delta a decision variable within half a period). The first stage starts from the cubic
+   guess; the others from the previous solution.
+2. The target's own orbit, phase still free: the target's ephemeris at t0 + tf + delta. This
+   is the study's orbit-transfer problem (MODEL.md section 8: 60.59 TU for Jupiter; we find
+   60.04 TU).
+3. Homotopy delta -> 0 in steps of 1/12 of the target's period (halved when a step fails), each
+   solve warm-started from the previous one; the last (delta = 0) is the true rendezvous.
+4. Mesh refinement until the DOP853 verification passes (:meth:`Direct.refine`).
+
+The phase freedom reuses the direct NLP's free-departure variable (``depart_offset_bounds``):
+the views below hold the departure state fixed and move the target by that shift, so the
+transcription (:mod:`esail.methods.direct`) is not touched. Only the last stage and the
+refinement solve the user's problem itself.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ..units import DAY_S, MU, TU_DAYS, TU_S
+from . import guess as guesses
+
+THRUST_TO_GRAVITY = 0.5
+"""The path is used when the sail's thrust at the target's semi-major axis is at least this
+fraction of the Sun's gravity there (a_c r_E / a over mu / a^2). Earth -> Jupiter at 1 mm/s^2:
+0.88; the reference transfers the cubic guess solves (Mars, Didymos, Dionysus): 0.26 to 0.37."""
+
+RADIUS_STEP_AU = 1.0
+"""Largest radius step between the circular-orbit stages (measured: 1.5, 2.5, ..., 5.2 AU
+takes 87 to 274 IPOPT iterations a stage; a 2 AU first stage did not converge in 600)."""
+
+WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
+"""IPOPT settings of the warm-started stages: the adaptive barrier walks away from a
+near-feasible start (the 2.5 AU stage: 420 iterations adaptive, 59 monotone)."""
+
+STAGE_MAX_ITER = 600
+HOMOTOPY_STEPS_PER_PERIOD = 12
+
+
+def applies(problem) -> bool:
+    """Whether :func:`solve` is the direct method's first path for ``problem``."""
+    if getattr(problem, "kind", None) != "rendezvous" or problem.depart_offset_bounds is not None:
+        return False
+    if problem.tf_fixed is not None:
+        return False
+    a = _target_sma(problem)
+    r0, _ = problem.departure_state()
+    return a is not None and a > 1.5 * float(np.linalg.norm(r0)) and problem.sail.ac * a >= THRUST_TO_GRAVITY
+
+
+def _target_sma(problem):
+    rf, vf = problem.arrival_state(0.0)
+    energy = 0.5 * float(vf @ vf) - MU / float(np.linalg.norm(rf))
+    return None if energy >= 0 else -MU / (2.0 * energy)
+
+
+def radii(r_dep: float, a_target: float) -> list[float]:
+    """Radii (AU) of the circular stages: from 1.5 r_dep to ``a_target``, steps <= RADIUS_STEP_AU."""
+    first = 1.5 * r_dep
+    n = max(1, math.ceil((a_target - first) / RADIUS_STEP_AU))
+    return [first + (a_target - first) * k / n for k in range(n + 1)]
+
+
+# ----------------------------------------------------------------------------- problem views
+class _View:
+    """What the direct NLP reads from a problem, with the departure fixed and the target moved.
+
+    ``free`` (TU, TU): bounds on a further shift of the target, added to ``delta`` (the NLP's
+    free-departure variable drives it); None fixes the shift at ``delta``.
+    """
+
+    kind = "continuation-stage"
+    tf_fixed = None
+
+    def __init__(self, base, delta: float, free: tuple | None):
+        self.base, self.delta, self.free = base, float(delta), free
+        self.sail, self.et0, self.tf_bounds = base.sail, base.et0, base.tf_bounds
+        self.max_days_used = base.max_days_used
+
+    def departure_state(self):
+        return self.base.departure_state()
+
+    @property
+    def depart_offset_bounds(self):
+        return self.free
+
+    def departure_function(self):
+        import casadi as ca
+
+        r0, v0 = self.departure_state()
+        t = ca.SX.sym("t")
+        return ca.Function("departure", [t], [ca.DM(np.concatenate([r0, v0])) + 0 * t])
+
+    def at_departure(self, et: float):
+        # The NLP reports the optimised shift as a departure epoch: it is the target's shift.
+        return self._fixed(self.delta + (et - self.et0) / TU_S)
+
+    def to_dict(self) -> dict:
+        return {**self.base.to_dict(), "continuation_stage": self.label()}
+
+
+class CircularTarget(_View):
+    """A target on the circular orbit of radius ``R`` (AU) in the plane with unit normal
+    ``normal``, at angle ``phi0 + n (t + delta)`` from ``p_hat`` (n = R^-1.5, t in TU)."""
+
+    def __init__(self, base, R, normal, phi0, delta=0.0, free=None):
+        super().__init__(base, delta, free)
+        self.R, self.phi0 = float(R), float(phi0)
+        self.normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+        node = np.cross([0.0, 0.0, 1.0], self.normal)
+        self.p_hat = node / np.linalg.norm(node) if np.linalg.norm(node) > 1e-9 else np.array([1.0, 0.0, 0.0])
+        self.q_hat = np.cross(self.normal, self.p_hat)
+        self.n = self.R ** -1.5
+
+    def angle_of(self, r) -> float:
+        """Angle of position r in this circle's plane, from p_hat (rad)."""
+        return math.atan2(float(np.dot(r, self.q_hat)), float(np.dot(r, self.p_hat)))
+
+    def _state(self, t, cos, sin):
+        ph = self.phi0 + self.n * (t + self.delta)
+        vc = self.R ** -0.5
+        r = [self.R * (cos(ph) * p + sin(ph) * q) for p, q in zip(self.p_hat, self.q_hat)]
+        v = [vc * (-sin(ph) * p + cos(ph) * q) for p, q in zip(self.p_hat, self.q_hat)]
+        return r, v
+
+    def arrival_state(self, t_tu):
+        r, v = self._state(float(t_tu), math.cos, math.sin)
+        return np.array(r), np.array(v)
+
+    def arrival_function(self):
+        import casadi as ca
+
+        t = ca.SX.sym("t")
+        r, v = self._state(t, ca.cos, ca.sin)
+        return ca.Function("arrival", [t], [ca.vertcat(*r, *v)])
+
+    def _fixed(self, delta):
+        return CircularTarget(self.base, self.R, self.normal, self.phi0, delta, None)
+
+    def label(self) -> str:
+        return f"circular orbit R = {self.R:.3f} AU, phase shift {self.delta:.3f} TU"
+
+
+class ShiftedTarget(_View):
+    """The base problem's target, its ephemeris read ``delta`` TU later than the arrival epoch."""
+
+    def __init__(self, base, delta, free=None, fit=None):
+        super().__init__(base, delta, free)
+        self._fit = fit
+
+    def _function(self):
+        if self._fit is None:
+            body = self.base.tgt_body
+            margin = (max(map(abs, self.free)) if self.free else 0.0) * TU_S + DAY_S
+            lo = max(body.span[0], self.et0 + self.delta * TU_S - margin)
+            hi = min(body.span[1], self.et0 + (self.delta * TU_DAYS + self.max_days_used) * DAY_S + margin)
+            self._fit = body.casadi_state(lo, hi)
+        return self._fit
+
+    def arrival_state(self, t_tu):
+        return self.base.arrival_state(np.asarray(t_tu) + self.delta)
+
+    def arrival_function(self):
+        import casadi as ca
+
+        fit = self._function()
+        t = ca.SX.sym("t")
+        return ca.Function("arrival", [t], [fit(self.et0 + (t + self.delta) * TU_S)])
+
+    def _fixed(self, delta):
+        return ShiftedTarget(self.base, delta, None, self._fit)
+
+    def label(self) -> str:
+        return f"{self.base.tgt_body.name} {self.delta * TU_DAYS:.1f} d later"
+
+
+# ----------------------------------------------------------------------------- the recipe
+def solve(direct, problem):
+    """Run the stages with ``direct``'s settings; return the true rendezvous's Solution.
+
+    The returned solution (verified, or the last stage's outcome if a stage failed) carries
+    ``info["continuation"]``: one entry per stage (label, converged, iterations, tf_days).
+    """
+    t_start, c_start = time.perf_counter(), time.process_time()
+    stages = []
+    cold = dataclasses.replace(direct, max_iter=min(direct.max_iter, STAGE_MAX_ITER))
+    warm = dataclasses.replace(cold, ipopt_options={**WARM_IPOPT, **direct.ipopt_options})
+
+    def record(view, sol):
+        # Label the stage by what it reached (a free shift is reported at its optimum).
+        label = "rendezvous" if view is problem else (sol.problem if sol.converged else view).label()
+        if getattr(view, "free", None):
+            label += " (phase free)"
+        stages.append({"stage": label,
+                       "converged": sol.converged, "iterations": sol.iterations,
+                       "tf_days": sol.tf_days, "segments": len(sol.kappa),
+                       "solve_time_s": sol.solve_time_s, "build_time_s": sol.build_time_s})
+        return sol
+
+    def finish(sol):
+        sol.info["continuation"] = stages
+        sol.info["warm_start"] = "phase-free continuation"
+        sol.info["continuation_wall_time_s"] = time.perf_counter() - t_start
+        sol.info["continuation_cpu_time_s"] = time.process_time() - c_start
+        return sol
+
+    r0, v0 = problem.departure_state()
+    rf, vf = problem.arrival_state(0.0)
+    a_target = _target_sma(problem)
+    h_dep = np.cross(r0, v0)
+    h_tgt = np.cross(rf, vf)
+    h_dep, h_tgt = h_dep / np.linalg.norm(h_dep), h_tgt / np.linalg.norm(h_tgt)
+
+    # 1. Circular orbits of growing radius, phase free.
+    sol = None
+    rs = radii(float(np.linalg.norm(r0)), a_target)
+    for R in rs:
+        lam = R / a_target
+        normal = (1.0 - lam) * h_dep + lam * h_tgt
+        half = math.pi * R ** 1.5
+        if sol is None:
+            view = CircularTarget(problem, R, normal, 0.0)
+            T = guesses.flight_time_estimate(r0, v0, *view.arrival_state(0.0), problem.sail.ac)
+            T = min(max(T, problem.tf_bounds[0]), problem.tf_bounds[1])
+            n0 = np.linalg.norm(np.cross(r0, v0)) / (r0 @ r0)
+            sweep = 0.5 * (n0 + view.n) * T
+            # Place the circle's point where the natural sweep ends at time T.
+            phi0 = view.angle_of(r0) + sweep - view.n * T
+            view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
+            rf_c, vf_c = view.arrival_state(T)
+            shape = guesses.cubic_shape(r0, v0, rf_c, vf_c, T, sweep)
+            sol = record(view, cold.solve_shape(view, shape, sweep, verify=False))
+        else:
+            view = CircularTarget(problem, R, normal, 0.0)
+            # The previous stage's arrival azimuth, reached at its flight time.
+            phi0 = view.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - view.n * sol.tf
+            view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
+            sol = record(view, warm.solve_from_solution(view, sol))
+        if not sol.converged:
+            return finish(sol)
+
+    # 2. The target's own orbit, phase free: start from the shift that puts the target
+    #    nearest the previous arrival (the last circle has the target's semi-major axis).
+    period = 2.0 * math.pi * a_target ** 1.5
+    half = 0.5 * period
+    r_end = np.asarray(sol.x_nodes)[-1, :3]
+    shifts = np.linspace(-half, half, 721)
+    pos = np.array([problem.arrival_state(sol.tf + s)[0] for s in shifts])
+    delta0 = float(shifts[int(np.argmin(np.linalg.norm(pos - r_end, axis=1)))])
+    # (Bounding the total shift to half a period of zero instead, which would shorten some
+    # homotopies, made this stage fail on 2031-01-01: 78 iterations, not converged.)
+    view = ShiftedTarget(problem, delta0, (-half, half))
+    sol = record(view, warm.solve_from_solution(view, sol))
+    if not sol.converged:
+        return finish(sol)
+    delta = sol.problem.delta
+
+    # 3. Homotopy of the phase shift to zero; the last solve is the user's problem.
+    step = period / HOMOTOPY_STEPS_PER_PERIOD
+    fit = view._fit
+    while True:
+        nxt = math.copysign(max(abs(delta) - step, 0.0), delta)
+        target = problem if nxt == 0.0 else ShiftedTarget(problem, nxt, None, fit)
+        trial = warm.solve_from_solution(target, sol)
+        record(target, trial)
+        if trial.converged:
+            sol, delta = trial, nxt
+            if delta == 0.0:
+                break
+        else:
+            step *= 0.5
+            if step < period / 400.0:
+                return finish(trial)
+
+    # 4. Refine the mesh until the independent re-integration verifies.
+    sol.verify()
+    if not sol.verified and direct.segments is None:
+        sol = direct.refine(problem, sol)
+    return finish(sol)
+
+
+__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY"]

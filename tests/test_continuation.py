@@ -1,0 +1,84 @@
+"""The phase-free continuation (esail.methods.continuation): its problem views and its gate."""
+
+import math
+
+import numpy as np
+import pytest
+
+import esail
+from esail.methods import continuation
+from esail.problem import Rendezvous
+from esail.sail import ESail
+from esail.units import AU_KM, TU_DAYS, VU_KM_S
+
+ONE_KM = 1.0 / AU_KM
+ONE_MM_S = 1e-6 / VU_KM_S
+
+
+@pytest.fixture(scope="module")
+def jupiter():
+    return Rendezvous("jupiter", depart="2031-01-01", sail=ESail(1.0))
+
+
+def test_the_gate_picks_thrust_dominated_far_targets_only(jupiter):
+    assert continuation.applies(jupiter)  # a_c a = 0.88 of solar gravity at 5.2 AU
+    for target, depart in (("mars", "2029-02-01"), ("didymos", "2031-01-01"), ("dionysus", "2030-01-01")):
+        assert not continuation.applies(Rendezvous(target, depart=depart, sail=ESail(1.0)))
+    # Half the thrust: 0.44 of gravity at Jupiter, below the gate's 0.5.
+    assert not continuation.applies(Rendezvous("jupiter", depart="2031-01-01", sail=ESail(0.5)))
+    # A free departure epoch uses the NLP's shift variable itself: the path stands aside.
+    free = Rendezvous("jupiter", depart="2031-01-01", depart_between=("2030-12-01", "2031-02-01"),
+                      sail=ESail(1.0))
+    assert not continuation.applies(free)
+
+
+def test_radii_step_at_most_an_au_and_end_on_the_target_orbit():
+    rs = continuation.radii(0.983, 5.2)
+    assert rs[0] == pytest.approx(1.5 * 0.983)
+    assert rs[-1] == pytest.approx(5.2)
+    assert max(np.diff(rs)) <= continuation.RADIUS_STEP_AU + 1e-12
+    assert min(np.diff(rs)) > 0
+
+
+def test_circular_target_is_a_circular_orbit_and_its_casadi_form_agrees(jupiter):
+    normal = np.array([0.0, math.sin(0.1), math.cos(0.1)])
+    view = continuation.CircularTarget(jupiter, 3.0, normal, 0.4, delta=1.5)
+    f = view.arrival_function()
+    for t in (0.0, 7.3, 40.0):
+        r, v = view.arrival_state(t)
+        assert np.linalg.norm(r) == pytest.approx(3.0, abs=ONE_KM)
+        assert np.linalg.norm(v) == pytest.approx(3.0 ** -0.5, abs=ONE_MM_S)
+        assert abs(r @ normal) < ONE_KM and abs(v @ normal) < ONE_MM_S
+        assert np.cross(r, v) @ normal > 0  # prograde
+        assert np.allclose(np.asarray(f(t)).ravel(), np.concatenate([r, v]), atol=ONE_KM)
+    # The shift delays the target: at t it sits where the unshifted one is at t + delta.
+    plain = continuation.CircularTarget(jupiter, 3.0, normal, 0.4)
+    assert np.allclose(view.arrival_state(2.0)[0], plain.arrival_state(3.5)[0], atol=ONE_KM)
+
+
+def test_shifted_target_reads_the_ephemeris_later(jupiter):
+    delta = -200.0 / TU_DAYS
+    view = continuation.ShiftedTarget(jupiter, delta, free=(-30.0, 30.0))
+    f = view.arrival_function()
+    for t in (10.0, 60.0):
+        r, v = jupiter.arrival_state(t + delta)
+        assert np.allclose(view.arrival_state(t)[0], r, atol=ONE_KM)
+        # The CasADi fit agrees with the ephemeris to the fit's accuracy (well under 100 km).
+        got = np.asarray(f(t)).ravel()
+        assert np.linalg.norm(got[:3] - r) < 100 * ONE_KM
+        assert np.linalg.norm(got[3:] - v) < 1e3 * ONE_MM_S
+    # A fixed view (the NLP reports the optimised shift as a departure epoch) keeps the fit.
+    fixed = view.at_departure(jupiter.et0 + 86400.0 * 10)
+    assert fixed.depart_offset_bounds is None
+    assert fixed.delta == pytest.approx(delta + 10.0 / TU_DAYS)
+
+
+@pytest.mark.slow
+def test_earth_jupiter_rendezvous_by_the_direct_method():
+    """Earth -> Jupiter 2031-01-01, 1 mm/s^2: measured 3686 d (docs/direct.md). The bounds only
+    reject a wrong family: the phase-free orbit transfer alone takes 3490 d (study: 3521 d)."""
+    sol = esail.solve(Rendezvous("jupiter", depart="2031-01-01", sail=ESail(1.0)), esail.Direct())
+    assert sol.verified, sol.verdict()
+    assert 3300.0 < sol.tf_days < 4300.0
+    stages = sol.info["continuation"]
+    assert stages[-1]["stage"] == "rendezvous" and stages[-1]["converged"]
