@@ -51,6 +51,8 @@ def note(sol) -> str:
                 f"kept solve {sol.info['solve_cpu_s']:.3f} CPU-s, {len(sol.info['candidates'])} candidates")
     if sol.method["name"] == "hybrid":
         b = sol.info["bezier"]
+        if b is None:
+            return f"  bezier skipped, warm start: {sol.info.get('warm_start')}"
         return (f"  bezier {b['tf_days']:.1f} d revs {b['revs']} {'feasible' if b['feasible'] else 'infeasible'} "
                 f"{b['wall_time_s']:.1f} s ({b['solve_cpu_s']:.2f} CPU-s in IPOPT), "
                 f"warm start: {sol.info.get('warm_start')}")
