@@ -36,6 +36,9 @@ def make(method, candidates, degree):
 
 
 def run(target, date, method, candidates, degree):
+    from esail.methods import direct
+
+    direct._SOLVERS.clear()  # every run builds its IPOPT instances, as a fresh process would
     t0, c0 = time.perf_counter(), time.process_time()
     problem = esail.Rendezvous(target, depart=date, sail=esail.ESail(1.0))
     sol = esail.solve(problem, make(method, candidates, degree))

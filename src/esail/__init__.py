@@ -15,9 +15,19 @@ Units and frames, stated once for the whole package:
 
 The public API lives in :mod:`esail.api` and is re-exported here lazily, so that importing
 esail (and ``esail --help``) stays instant.
+
+Threads: importing esail sets ``OPENBLAS_NUM_THREADS=1`` unless it is already set, for the
+OpenBLAS inside CasADi's IPOPT (and NumPy's, if NumPy is imported after esail). Our KKT
+systems are small: a second BLAS thread doubled the CPU time of IPOPT's solves and bought no
+wall time (Earth -> Mars Bezier solve: 0.26 CPU-s / 0.14 s against 0.12 / 0.12). Set the
+variable before importing esail to choose otherwise.
 """
 
 from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 __version__ = "0.1.0"
 

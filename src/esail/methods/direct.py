@@ -43,7 +43,8 @@ class Direct:
     collocation points per segment (order 2 * degree).
     ``revs``: force a revolution count (None: try ``candidates`` guesses and keep the best).
     ``refinements``: how many times a converged solution that fails verification gets a finer,
-    warm-started mesh (automatic meshes only). ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
+    warm-started mesh (automatic meshes only). ``lifted``: use the lifted controls (kappa,
+    kappa d) where they apply (:func:`uses_lifted_controls`). ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
     1e-10 AU = 15 m).
     """
 
@@ -59,6 +60,7 @@ class Direct:
     constr_tol: float = 1e-10
     verbose: bool = False
     ipopt_options: dict = field(default_factory=dict)
+    lifted: bool = True
 
     name = "direct"
 
@@ -76,7 +78,8 @@ class Direct:
 
     def to_dict(self) -> dict:
         return {"name": self.name, "segments": self.segments, "degree": self.degree, "transcription": "legendre-gauss collocation, sundman s",
-                "revs": self.revs, "tol": self.tol, "constr_tol": self.constr_tol}
+                "revs": self.revs, "tol": self.tol, "constr_tol": self.constr_tol,
+                "lifted_controls": self.lifted}
 
     # ------------------------------------------------------------------ public
     def solve(self, problem) -> Solution:
@@ -218,7 +221,7 @@ class Direct:
         n_seg = self.segments or len(previous.kappa)
         if (point is not None and point.get("segments") == n_seg and point.get("degree") == self.degree
                 and point.get("free_departure") == (problem.depart_offset_bounds is not None)
-                and point.get("lifted_controls") == uses_lifted_controls(problem)):
+                and point.get("lifted_controls") == uses_lifted_controls(problem, self.lifted)):
             sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm)
             sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution (exact point)"})
             return sol
@@ -261,8 +264,8 @@ class Direct:
             "ipopt.mu_oracle": "loqo",
         }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
-        solver, nlp = _solver(problem, n_seg, self.degree, opts)
-        u0 = u_guess if nlp_controls else lift(problem, u_guess)
+        solver, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted)
+        u0 = u_guess if nlp_controls else lift(problem, u_guess, self.lifted)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u0.T.ravel(order="F"), [c_guess]])
         free_departure = problem.depart_offset_bounds is not None
         if free_departure:
@@ -277,7 +280,7 @@ class Direct:
         n_pts = nlp["n_pts"]
         W = w[: NX * n_pts].reshape((n_pts, NX))
         X = W[:: self.degree + 1]  # the segment boundaries
-        U = unlift(problem, w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4)))
+        U = unlift(problem, w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4)), self.lifted)
         c_opt = float(w[NX * n_pts + 4 * n_seg])
         if free_departure:
             # The answer is a fixed-departure problem at the optimised epoch, verified as such.
@@ -285,7 +288,7 @@ class Direct:
             problem = problem.at_departure(et_opt)
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
         sol.nlp_point = {"segments": n_seg, "degree": self.degree, "free_departure": free_departure,
-                         "lifted_controls": uses_lifted_controls(problem),
+                         "lifted_controls": uses_lifted_controls(problem, self.lifted),
                          "departure_et": et_opt if free_departure else problem.et0, "x": w, "lam_x": np.asarray(res["lam_x"]).ravel(),
                          "lam_g": np.asarray(res["lam_g"]).ravel()}
         if free_departure:
@@ -398,13 +401,14 @@ def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
     return xs, u_prev[idx].copy(), c
 
 
-def _nlp_key(problem, fit_key, n_seg: int, degree: int) -> tuple:
+def _nlp_key(problem, fit_key, n_seg: int, degree: int, lifted: bool) -> tuple:
     """Everything :func:`_symbolic`'s expressions depend on."""
     free_departure = problem.depart_offset_bounds is not None
-    return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None)
+    return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None,
+            uses_lifted_controls(problem, lifted))
 
 
-def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
+def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True) -> dict:
     """The NLP's expressions; ``ephemerides`` = (arrival, departure) from ``epoch_functions``.
 
     Variables, in order: for each segment its start node and ``degree`` collocation states
@@ -441,7 +445,7 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
     cs = ca.SX.sym("c")
     r, v = xs[:3], xs[3:6]
     rn = ca.norm_2(r)
-    accel = sail.accel_rtn_lifted if uses_lifted_controls(problem) else sail.accel_rtn
+    accel = sail.accel_rtn_lifted if uses_lifted_controls(problem, lifted) else sail.accel_rtn
     acc = rtn_to_inertial(accel(us[0], us[1:4], rn), r, v)
     rd, vd = state_derivative(r, v, acc)
     wgt = cs * rn**1.5
@@ -460,7 +464,7 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
             eqs.append(slope - h * f(P[j], U[:, k], Cs))
         end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
         eqs.append(end - W[:, (k + 1) * (degree + 1)])
-    cons = _control_constraints(problem, us[0], us[1:4])
+    cons = _control_constraints(problem, us[0], us[1:4], lifted)
     gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
     gset = [gfun(U[:, k]) for k in range(n_seg)]
     tf = W[6, n_pts - 1]
@@ -477,11 +481,11 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides) -> dict:
     return {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
 
 
-def _bounds(problem, n_seg: int, degree: int) -> dict:
+def _bounds(problem, n_seg: int, degree: int, lifted: bool = True) -> dict:
     """Variable and constraint bounds of :func:`_symbolic`'s NLP for ``problem``."""
     sail = problem.sail
     n_pts = n_seg * (degree + 1) + 1
-    cons = _control_constraints(problem, *_placeholder_controls())
+    cons = _control_constraints(problem, *_placeholder_controls(), lifted)
     shift = problem.depart_offset_bounds
     n_dyn = NX * degree * n_seg + NX * n_seg
     n_term = 6 if shift is None else 12
@@ -500,7 +504,7 @@ def _bounds(problem, n_seg: int, degree: int) -> dict:
     if problem.tf_fixed is not None:
         xlo[-1, 6] = xhi[-1, 6] = problem.tf_fixed
     k_lo, k_hi = sail.kappa_bounds
-    ulo = np.tile([k_lo, -1.0 if uses_lifted_controls(problem) else sail.d_lower_bound_radial(), -1.0, -1.0],
+    ulo = np.tile([k_lo, -1.0 if uses_lifted_controls(problem, lifted) else sail.d_lower_bound_radial(), -1.0, -1.0],
                   (n_seg, 1))
     uhi = np.tile([k_hi, 1.0, 1.0, 1.0], (n_seg, 1))
     lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
@@ -511,7 +515,7 @@ def _bounds(problem, n_seg: int, degree: int) -> dict:
     return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": problem.epoch_tu, "n_pts": n_pts}
 
 
-def uses_lifted_controls(problem) -> bool:
+def uses_lifted_controls(problem, allowed: bool = True) -> bool:
     """Whether the NLP's controls are (kappa, w = kappa d) rather than (kappa, d).
 
     The lifted form makes the acceleration linear in the controls and the attainable set a
@@ -522,28 +526,28 @@ def uses_lifted_controls(problem) -> bool:
     cone keeps kappa >= 1e-5 (a pure coast of 250 d becomes 4e-6 longer; with 1e-6 Earth -> Mars
     on 60 segments did not converge), and a fixed-time problem may need exact coasting.
     """
-    return bool(problem.sail.lifted and problem.tf_fixed is None)
+    return bool(allowed and problem.sail.lifted and problem.tf_fixed is None)
 
 
-def _control_constraints(problem, kappa, d):
+def _control_constraints(problem, kappa, d, lifted: bool = True):
     """The attainable set in the NLP's control form."""
     sail = problem.sail
-    if uses_lifted_controls(problem):
+    if uses_lifted_controls(problem, lifted):
         return sail.nlp_constraints_lifted(kappa, d)
     return sail.nlp_constraints(kappa, d)
 
 
-def lift(problem, u: np.ndarray) -> np.ndarray:
+def lift(problem, u: np.ndarray, lifted: bool = True) -> np.ndarray:
     """Controls (kappa, d) per row -> the NLP's form."""
-    if not uses_lifted_controls(problem):
+    if not uses_lifted_controls(problem, lifted):
         return u
     return np.column_stack([u[:, 0], u[:, :1] * u[:, 1:]])
 
 
-def unlift(problem, u: np.ndarray) -> np.ndarray:
+def unlift(problem, u: np.ndarray, lifted: bool = True) -> np.ndarray:
     """The NLP's controls per row -> (kappa, d), |d| <= 1 even where an unconverged iterate
     has |w| > kappa (its acceleration is then projected onto S, like any such control)."""
-    if not uses_lifted_controls(problem):
+    if not uses_lifted_controls(problem, lifted):
         return u
     scale = np.maximum(np.maximum(u[:, :1], np.linalg.norm(u[:, 1:], axis=1, keepdims=True)), 1e-300)
     return np.column_stack([u[:, 0], u[:, 1:] / scale])
@@ -566,7 +570,7 @@ _SOLVERS: "OrderedDict[tuple, object]" = OrderedDict()
 _SOLVERS_LOCK = threading.Lock()
 
 
-def _solver(problem, n_seg: int, degree: int, opts: dict):
+def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True):
     """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, and its bounds.
 
     Building one (CasADi derives the exact Hessian's expressions) costs about as much as
@@ -578,18 +582,18 @@ def _solver(problem, n_seg: int, degree: int, opts: dict):
 
     fit_key, *ephemerides = problem.epoch_functions()
     # An instance is not re-entrant: each thread gets its own.
-    key = (_nlp_key(problem, fit_key, n_seg, degree), tuple(sorted((k, repr(v)) for k, v in opts.items())),
+    key = (_nlp_key(problem, fit_key, n_seg, degree, lifted), tuple(sorted((k, repr(v)) for k, v in opts.items())),
            threading.get_ident())
     with _SOLVERS_LOCK:
         solver = _SOLVERS.pop(key, None)
     if solver is None:
-        nlp = _symbolic(problem, n_seg, degree, ephemerides)
+        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted)
         solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
     with _SOLVERS_LOCK:
         while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
             _SOLVERS.popitem(last=False)
         _SOLVERS[key] = solver
-    return solver, _bounds(problem, n_seg, degree)
+    return solver, _bounds(problem, n_seg, degree, lifted)
 
 
 def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:

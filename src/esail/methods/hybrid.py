@@ -31,6 +31,16 @@ iterations from the Bezier shape against 41 from the cubic guess); a monotone ba
 cold search runs with the direct method's own defaults."""
 
 
+def warm_stage(**options) -> Direct:
+    """The direct method as the hybrid's warm-started stage: ``WARM_START_IPOPT`` and the
+    (kappa, d) control form. Measured from the Bezier shapes (2026-12-14): with the lifted
+    form (docs/direct.md) and the monotone barrier Didymos and Dionysus hit 2000 iterations,
+    with the lifted form and the adaptive barrier Earth -> Mars needs 206 iterations against 27;
+    (kappa, d) with the monotone barrier gives 912.61 d in 16.7 CPU-s and 1262.22 d in 17.7. The
+    cold fallback and the continuation path use the direct method's own defaults (lifted)."""
+    return Direct(**options, ipopt_options=dict(WARM_START_IPOPT), lifted=False)
+
+
 HYBRID_CHECK_POINTS = DEFAULT_CHECK_POINTS
 """Check points of the Bezier stage: the Bezier method's own (adaptive: its NLP enforces S at
 40 points plus the worst of the 1501-point grid, so the stage costs little; it used m = 50
@@ -73,8 +83,7 @@ class Hybrid:
             self.bezier = Bezier(degree=self.degree, check_points=self.check_points, revs=self.revs,
                                  verbose=self.verbose)
         if self.direct is None:
-            self.direct = Direct(segments=self.segments, revs=self.revs, verbose=self.verbose,
-                                 ipopt_options=dict(WARM_START_IPOPT))
+            self.direct = warm_stage(segments=self.segments, revs=self.revs, verbose=self.verbose)
 
     def to_dict(self) -> dict:
         return {"name": self.name, "bezier": self.bezier.to_dict(), "direct": self.direct.to_dict(),
@@ -89,7 +98,7 @@ class Hybrid:
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
             # the direct method's phase-free continuation is the path (docs/direct.md).
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            sol = dataclasses.replace(self.direct, ipopt_options=own).solve(problem)
+            sol = dataclasses.replace(self.direct, ipopt_options=own, lifted=True).solve(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
@@ -120,7 +129,7 @@ class Hybrid:
                 sol = other
         if not (sol.verified and sol.converged) and self.fallback:
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            cold = dataclasses.replace(self.direct, ipopt_options=own).solve(problem)
+            cold = dataclasses.replace(self.direct, ipopt_options=own, lifted=True).solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
             cold.info["warm_attempt"] = {"converged": sol.converged, "verified": sol.verified,
                                          "tf_days": sol.tf_days, "iterations": sol.iterations,

@@ -64,9 +64,9 @@ def build_method(case: Case):
     if case.method == "direct":
         return Direct(**options)
     if case.method == "hybrid":
-        from ..methods.hybrid import WARM_START_IPOPT
+        from ..methods.hybrid import warm_stage
 
-        return Hybrid(direct=Direct(**options, ipopt_options=dict(WARM_START_IPOPT)))
+        return Hybrid(direct=warm_stage(**options))
     if case.method == "bezier":
         return Bezier()
     raise InputError(f"method {case.method!r}: sweeps know direct, hybrid and bezier.")
