@@ -181,3 +181,16 @@ def test_continuation_restarts_from_the_exact_point_and_reuses_the_solver(earth_
     assert again.verified
     # no new IPOPT instance: the same keys, the same objects
     assert {key: id(solver) for key, solver in direct_module._SOLVERS.items()} == built
+
+
+def test_mapped_graph_gives_the_same_solve_as_the_inlined_one(earth_mars):
+    """graph="mx" (one segment function mapped over the mesh) is the same NLP as "sx"."""
+    problem = earth_mars.problem
+    revs = earth_mars.info["revs"]
+    sx = esail.Direct(segments=30, revs=revs).solve(problem)
+    mx = esail.Direct(segments=30, revs=revs, graph="mx").solve(problem)
+    assert sx.converged and mx.converged and mx.verified
+    assert mx.iterations == sx.iterations
+    assert mx.tf_days == pytest.approx(sx.tf_days, rel=1e-9)
+    with pytest.raises(esail.InputError, match="graph"):
+        esail.Direct(graph="dense")

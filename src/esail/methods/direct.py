@@ -44,7 +44,8 @@ class Direct:
     ``revs``: force a revolution count (None: try ``candidates`` guesses and keep the best).
     ``refinements``: how many times a converged solution that fails verification gets a finer,
     warm-started mesh (automatic meshes only). ``lifted``: use the lifted controls (kappa,
-    kappa d) where they apply (:func:`uses_lifted_controls`). ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
+    kappa d) where they apply (:func:`uses_lifted_controls`). ``graph``: "sx" (fastest per
+    iteration) or "mx" (fastest to build; see :func:`_symbolic`). ``tol``: IPOPT's tolerance; constraints are met to ``constr_tol`` (canonical units,
     1e-10 AU = 15 m).
     """
 
@@ -61,6 +62,7 @@ class Direct:
     verbose: bool = False
     ipopt_options: dict = field(default_factory=dict)
     lifted: bool = True
+    graph: str = "sx"
 
     name = "direct"
 
@@ -73,13 +75,15 @@ class Direct:
             raise InputError(f"revs (--revs) = {self.revs!r}: use a whole number from 0 to 50.")
         if not (isinstance(self.refinements, int) and self.refinements >= 0):
             raise InputError(f"refinements={self.refinements!r}: use a whole number >= 0 (0 turns mesh refinement off).")
+        if self.graph not in ("sx", "mx"):
+            raise InputError(f"graph={self.graph!r}: choose 'sx' (fastest per iteration) or 'mx' (fastest to build).")
         if not (isinstance(self.candidates, int) and self.candidates >= 1):
             raise InputError(f"candidates={self.candidates!r}: try at least one initial guess.")
 
     def to_dict(self) -> dict:
         return {"name": self.name, "segments": self.segments, "degree": self.degree, "transcription": "legendre-gauss collocation, sundman s",
                 "revs": self.revs, "tol": self.tol, "constr_tol": self.constr_tol,
-                "lifted_controls": self.lifted}
+                "lifted_controls": self.lifted, "graph": self.graph}
 
     # ------------------------------------------------------------------ public
     def solve(self, problem) -> Solution:
@@ -264,7 +268,7 @@ class Direct:
             "ipopt.mu_oracle": "loqo",
         }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
-        solver, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted)
+        solver, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted, self.graph)
         u0 = u_guess if nlp_controls else lift(problem, u_guess, self.lifted)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u0.T.ravel(order="F"), [c_guess]])
         free_departure = problem.depart_offset_bounds is not None
@@ -401,14 +405,15 @@ def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
     return xs, u_prev[idx].copy(), c
 
 
-def _nlp_key(problem, fit_key, n_seg: int, degree: int, lifted: bool) -> tuple:
+def _nlp_key(problem, fit_key, n_seg: int, degree: int, lifted: bool, graph: str) -> tuple:
     """Everything :func:`_symbolic`'s expressions depend on."""
     free_departure = problem.depart_offset_bounds is not None
     return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None,
-            uses_lifted_controls(problem, lifted))
+            uses_lifted_controls(problem, lifted), graph)
 
 
-def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True) -> dict:
+def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True,
+              graph: str = "sx") -> dict:
     """The NLP's expressions; ``ephemerides`` = (arrival, departure) from ``epoch_functions``.
 
     Variables, in order: for each segment its start node and ``degree`` collocation states
@@ -417,6 +422,11 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     TU past J2000, so one NLP (and one IPOPT instance, :func:`_solver`) serves every
     departure date whose ephemeris fits it shares (a launch window, a survey). Boundary
     states, flight-time bounds and the departure window are variable bounds, not expressions.
+
+    ``graph``: "sx" inlines every segment into one SX graph (fastest per IPOPT iteration);
+    "mx" maps one SX segment function over the mesh, which CasADi differentiates once, so the
+    IPOPT instance builds in a fraction of the time (Earth -> Mars, 30 segments: 0.1 s against
+    0.4 s) at some cost per iteration (0.45 s against 0.33 s for 41 iterations).
     """
     import casadi as ca
 
@@ -452,23 +462,38 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     f = ca.Function("f", [xs, us, cs], [ca.vertcat(rd * wgt, vd * wgt, wgt)])
 
     n_pts = n_seg * (degree + 1) + 1
-    W = ca.SX.sym("X", NX, n_pts)
-    U = ca.SX.sym("U", 4, n_seg)
-    Cs = ca.SX.sym("c")
-    epoch = ca.SX.sym("epoch")  # departure epoch (the first guess, if free), TU past J2000
-    eqs = []
-    for k in range(n_seg):
-        P = [W[:, k * (degree + 1) + j] for j in range(degree + 1)]
-        for j in range(1, degree + 1):
-            slope = sum(C[r_, j] * P[r_] for r_ in range(degree + 1))
-            eqs.append(slope - h * f(P[j], U[:, k], Cs))
-        end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
-        eqs.append(end - W[:, (k + 1) * (degree + 1)])
+    sym = ca.MX.sym if graph == "mx" else ca.SX.sym
+    W = sym("X", NX, n_pts)
+    U = sym("U", 4, n_seg)
+    Cs = sym("c")
+    epoch = sym("epoch")  # departure epoch (the first guess, if free), TU past J2000
     cons = _control_constraints(problem, us[0], us[1:4], lifted)
     gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
-    gset = [gfun(U[:, k]) for k in range(n_seg)]
+    if graph == "mx":
+        # One segment's defects (collocation, then continuity), mapped over the mesh: the same
+        # expressions in the same order as the inlined graph below.
+        Ps = ca.SX.sym("P", NX, degree + 1)
+        xn = ca.SX.sym("xn", NX)
+        seg = [sum(C[r_, j] * Ps[:, r_] for r_ in range(degree + 1)) - h * f(Ps[:, j], us, cs)
+               for j in range(1, degree + 1)]
+        seg.append(sum(D[r_] * Ps[:, r_] for r_ in range(degree + 1)) - xn)
+        segment = ca.Function("segment", [ca.vec(Ps), us, cs, xn], [ca.vertcat(*seg)])
+        starts = ca.reshape(W[:, : n_seg * (degree + 1)], NX * (degree + 1), n_seg)
+        ends = W[:, degree + 1:: degree + 1]
+        eqs = [ca.vec(segment.map(n_seg)(starts, U, ca.repmat(Cs, 1, n_seg), ends))]
+        gset = [ca.vec(gfun.map(n_seg)(U))]
+    else:
+        eqs = []
+        for k in range(n_seg):
+            P = [W[:, k * (degree + 1) + j] for j in range(degree + 1)]
+            for j in range(1, degree + 1):
+                slope = sum(C[r_, j] * P[r_] for r_ in range(degree + 1))
+                eqs.append(slope - h * f(P[j], U[:, k], Cs))
+            end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
+            eqs.append(end - W[:, (k + 1) * (degree + 1)])
+        gset = [gfun(U[:, k]) for k in range(n_seg)]
     tf = W[6, n_pts - 1]
-    T0 = ca.SX.sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)
+    T0 = sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)
     if not free_departure:
         terminal = [W[:6, n_pts - 1] - arrival(epoch + tf)]
     else:
@@ -570,7 +595,7 @@ _SOLVERS: "OrderedDict[tuple, object]" = OrderedDict()
 _SOLVERS_LOCK = threading.Lock()
 
 
-def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True):
+def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, graph: str = "sx"):
     """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, and its bounds.
 
     Building one (CasADi derives the exact Hessian's expressions) costs about as much as
@@ -582,12 +607,12 @@ def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True):
 
     fit_key, *ephemerides = problem.epoch_functions()
     # An instance is not re-entrant: each thread gets its own.
-    key = (_nlp_key(problem, fit_key, n_seg, degree, lifted), tuple(sorted((k, repr(v)) for k, v in opts.items())),
+    key = (_nlp_key(problem, fit_key, n_seg, degree, lifted, graph), tuple(sorted((k, repr(v)) for k, v in opts.items())),
            threading.get_ident())
     with _SOLVERS_LOCK:
         solver = _SOLVERS.pop(key, None)
     if solver is None:
-        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted)
+        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)
         solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
     with _SOLVERS_LOCK:
         while len(_SOLVERS) >= SOLVER_CACHE_SIZE:

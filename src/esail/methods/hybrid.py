@@ -37,8 +37,12 @@ def warm_stage(**options) -> Direct:
     form (docs/direct.md) and the monotone barrier Didymos and Dionysus hit 2000 iterations,
     with the lifted form and the adaptive barrier Earth -> Mars needs 206 iterations against 27;
     (kappa, d) with the monotone barrier gives 912.61 d in 16.7 CPU-s and 1262.22 d in 17.7. The
-    cold fallback and the continuation path use the direct method's own defaults (lifted)."""
-    return Direct(**options, ipopt_options=dict(WARM_START_IPOPT), lifted=False)
+    cold fallback and the continuation path use the direct method's own defaults (lifted).
+    Its NLP is built as a mapped graph (``graph="mx"``): from a good shape it needs few
+    iterations, so building dominates (quiet machine, CPU-s: Mars 1.54 against 1.90, Didymos
+    10.6 against 15.9, Dionysus 12.3 against 17.0, the same optima); sweeps' continuation,
+    which reuses one IPOPT instance for many dates, keeps the inlined graph."""
+    return Direct(**options, ipopt_options=dict(WARM_START_IPOPT), lifted=False, graph="mx")
 
 
 HYBRID_CHECK_POINTS = DEFAULT_CHECK_POINTS
@@ -98,7 +102,7 @@ class Hybrid:
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
             # the direct method's phase-free continuation is the path (docs/direct.md).
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            sol = dataclasses.replace(self.direct, ipopt_options=own, lifted=True).solve(problem)
+            sol = dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx").solve(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
@@ -129,7 +133,7 @@ class Hybrid:
                 sol = other
         if not (sol.verified and sol.converged) and self.fallback:
             own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            cold = dataclasses.replace(self.direct, ipopt_options=own, lifted=True).solve(problem)
+            cold = dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx").solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
             cold.info["warm_attempt"] = {"converged": sol.converged, "verified": sol.verified,
                                          "tf_days": sol.tf_days, "iterations": sol.iterations,
@@ -152,9 +156,10 @@ class Hybrid:
         """Continuation (a launch window's next date): the direct stage alone, warm-started from
         ``previous`` (:meth:`Direct.solve_from_solution`); a neighbour's solution is a better
         start than a Bezier shape. Sweeps fall back to :meth:`solve` when it does not verify."""
-        sol = self.direct.solve_from_solution(problem, previous, max_iter=max_iter)
-        if sol.converged and not sol.verified and self.direct.segments is None:
-            sol = self.direct.refine(problem, sol)
+        direct = dataclasses.replace(self.direct, graph="sx")  # one instance serves the chain
+        sol = direct.solve_from_solution(problem, previous, max_iter=max_iter)
+        if sol.converged and not sol.verified and direct.segments is None:
+            sol = direct.refine(problem, sol)
         sol.method = self.to_dict()
         return sol
 
