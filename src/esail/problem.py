@@ -201,15 +201,6 @@ class Rendezvous:
         """The departure epoch (the first guess, with a free departure) in TU past J2000."""
         return self.et0 / TU_S
 
-    def departure_function(self):
-        """CasADi Function: departure shift from ``et0`` (TU) -> departure state (canonical)."""
-        import casadi as ca
-
-        lo, hi = self.window_et or (self.et0 - DAY_S, self.et0 + DAY_S)
-        fit = self.dep_body.casadi_state(lo, hi)
-        t = ca.SX.sym("t")
-        return ca.Function("departure", [t], [fit(self.et0 + t * TU_S)])
-
     def at_departure(self, et: float) -> "Rendezvous":
         """This problem with the departure fixed at ``et`` (TDB s), the interval kept on record."""
         fixed = Rendezvous(self.target, float(et), self.sail, self.departure, self.max_days,

@@ -469,28 +469,20 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     epoch = sym("epoch")  # departure epoch (the first guess, if free), TU past J2000
     cons = _control_constraints(problem, us[0], us[1:4], lifted)
     gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
-    if graph == "mx":
-        # One segment's defects (collocation, then continuity), mapped over the mesh: the same
-        # expressions in the same order as the inlined graph below.
-        Ps = ca.SX.sym("P", NX, degree + 1)
-        xn = ca.SX.sym("xn", NX)
-        seg = [sum(C[r_, j] * Ps[:, r_] for r_ in range(degree + 1)) - h * f(Ps[:, j], us, cs)
-               for j in range(1, degree + 1)]
-        seg.append(sum(D[r_] * Ps[:, r_] for r_ in range(degree + 1)) - xn)
-        segment = ca.Function("segment", [ca.vec(Ps), us, cs, xn], [ca.vertcat(*seg)])
-        starts = ca.reshape(W[:, : n_seg * (degree + 1)], NX * (degree + 1), n_seg)
-        ends = W[:, degree + 1:: degree + 1]
+    # One segment's defects: collocation at each point, then continuity with the next node.
+    Ps = ca.SX.sym("P", NX, degree + 1)
+    xn = ca.SX.sym("xn", NX)
+    seg = [sum(C[r_, j] * Ps[:, r_] for r_ in range(degree + 1)) - h * f(Ps[:, j], us, cs)
+           for j in range(1, degree + 1)]
+    seg.append(sum(D[r_] * Ps[:, r_] for r_ in range(degree + 1)) - xn)
+    segment = ca.Function("segment", [ca.vec(Ps), us, cs, xn], [ca.vertcat(*seg)])
+    starts = ca.reshape(W[:, : n_seg * (degree + 1)], NX * (degree + 1), n_seg)
+    ends = W[:, degree + 1:: degree + 1]
+    if graph == "mx":  # mapped: CasADi differentiates the segment once
         eqs = [ca.vec(segment.map(n_seg)(starts, U, ca.repmat(Cs, 1, n_seg), ends))]
         gset = [ca.vec(gfun.map(n_seg)(U))]
-    else:
-        eqs = []
-        for k in range(n_seg):
-            P = [W[:, k * (degree + 1) + j] for j in range(degree + 1)]
-            for j in range(1, degree + 1):
-                slope = sum(C[r_, j] * P[r_] for r_ in range(degree + 1))
-                eqs.append(slope - h * f(P[j], U[:, k], Cs))
-            end = sum(D[r_] * P[r_] for r_ in range(degree + 1))
-            eqs.append(end - W[:, (k + 1) * (degree + 1)])
+    else:  # inlined into one SX graph
+        eqs = [segment(starts[:, k], U[:, k], Cs, ends[:, k]) for k in range(n_seg)]
         gset = [gfun(U[:, k]) for k in range(n_seg)]
     tf = W[6, n_pts - 1]
     T0 = sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)

@@ -101,8 +101,7 @@ class Hybrid:
             # A thrust-dominated far target: no Bezier shape is a usable warm start there
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
             # the direct method's phase-free continuation is the path (docs/direct.md).
-            own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            sol = dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx").solve(problem)
+            sol = self._cold_direct().solve(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
@@ -132,8 +131,7 @@ class Hybrid:
             if _better(other, sol):
                 sol = other
         if not (sol.verified and sol.converged) and self.fallback:
-            own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
-            cold = dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx").solve(problem)
+            cold = self._cold_direct().solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
             cold.info["warm_attempt"] = {"converged": sol.converged, "verified": sol.verified,
                                          "tf_days": sol.tf_days, "iterations": sol.iterations,
@@ -162,6 +160,12 @@ class Hybrid:
             sol = direct.refine(problem, sol)
         sol.method = self.to_dict()
         return sol
+
+    def _cold_direct(self) -> Direct:
+        """The direct method with its own defaults (the warm stage's settings removed), for
+        the cold fallback and the continuation path."""
+        own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
+        return dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx")
 
     def _from_shape(self, problem, result) -> Solution:
         """The direct stage from one Bezier shape (refined when it converges but misses)."""
