@@ -222,6 +222,17 @@ def test_store_in_a_missing_directory(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def _solution(converged, verification_passed, tf):
+    import numpy as np
+
+    import esail
+
+    return esail.Solution(problem=None, method={}, converged=converged, solver_status="",
+                          iterations=0, t_nodes=np.array([0.0, tf]), x_nodes=np.zeros((2, 6)),
+                          kappa=np.zeros(1), pitch=np.zeros(1), clock=np.zeros(1),
+                          verification={"passed": verification_passed})
+
+
 def test_a_warm_start_stopped_before_convergence_still_gets_the_cold_solve():
     """A warm-started solve that hit its iteration cap may still pass verification (a feasible
     trajectory, not a proven optimum): the fallback must then solve cold too and keep the better
@@ -230,33 +241,18 @@ def test_a_warm_start_stopped_before_convergence_still_gets_the_cold_solve():
 
     from esail.sweeps.runner import solve_with_policy
 
-    def fake(converged, verified, tf):
-        sol = SimpleNamespace(converged=converged, verified=verified, tf=tf)
-        grade = (0 if converged else 1) if verified else (2 if converged else 3)
-        sol.rank = (grade, tf)
-        return sol
-
-    capped, cold = fake(False, True, 10.1), fake(True, True, 10.0)
+    capped, cold = _solution(False, True, 10.1), _solution(True, True, 10.0)
     method = SimpleNamespace(max_iter=2000, solve_from_solution=lambda p, w, max_iter: capped,
                              solve=lambda p: cold)
     sol, how = solve_with_policy(None, method, object(), "fallback")
     assert sol is cold and how == "previous+cold"
-    done = fake(True, True, 10.2)
+    done = _solution(True, True, 10.2)
     method.solve_from_solution = lambda p, w, max_iter: done
     assert solve_with_policy(None, method, object(), "fallback") == (done, "previous")
 
 
 def test_solution_rank_orders_verified_optima_first():
-    import numpy as np
-
-    import esail
-
-    def sol(converged, verification_passed, tf):
-        return esail.Solution(problem=None, method={}, converged=converged, solver_status="",
-                              iterations=0, t_nodes=np.array([0.0, tf]), x_nodes=np.zeros((2, 6)),
-                              kappa=np.zeros(1), pitch=np.zeros(1), clock=np.zeros(1),
-                              verification={"passed": verification_passed})
-
+    sol = _solution
     ranked = sorted([sol(False, False, 1.0), sol(True, False, 2.0), sol(False, True, 3.0),
                      sol(True, True, 5.0), sol(True, True, 4.0)], key=lambda s: s.rank)
     assert [(s.converged, s.verified, s.tf) for s in ranked] == [
