@@ -13,6 +13,7 @@ from esail.methods.bezier import (Bezier, BezierShape, _build, _required_functio
                                   bernstein, bernstein_derivative, boundary_points, fit_control_points)
 from esail.problem import Rendezvous
 from esail.sail import ESail
+from esail.units import TU_DAYS
 
 from conftest import ONE_KM_AU, ONE_MM_S_VU
 
@@ -292,3 +293,17 @@ def test_hybrid_equals_direct_on_earth_mars(mars, direct_mars):
     assert sol.info["warm_start"] == "bezier"
     assert sol.info["bezier"]["feasible"]
     assert sol.tf_days == pytest.approx(direct_mars.tf_days, rel=1e-3)
+
+
+def test_a_candidate_already_outrun_by_a_feasible_shape_is_not_refined(mars):
+    """Earth -> Mars 2029: the revs-0 shape (504 d) is feasible; the revs-1 candidate's first
+    solve gives about 1140 d, which more check points could only lengthen, so it is neither
+    refined nor tried again from a second flight-time guess."""
+    results = Bezier(degree=12).solve_shapes(mars)
+    first, *others = results
+    assert first.revs == 0 and first.feasible and first.shape.T * TU_DAYS < 510
+    assert [r.revs for r in others] == [1]
+    outrun = others[0]
+    assert outrun.converged and not outrun.feasible and "not refined" in outrun.status
+    assert outrun.shape.T > first.shape.T * 1.05
+    assert outrun.feasibility["refinement_rounds"] == 0

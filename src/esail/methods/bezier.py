@@ -57,6 +57,12 @@ INITIAL_POINTS = 40
 """Adaptive check points: the first solve enforces S at max(40, 3 (n + 1)) uniform points
 (Earth -> Mars, Didymos, Dionysus at n = 12: 26 to 64 points tried; fewer made the cold solve
 fail more often, more cost more per iteration)."""
+OUTRUN_MARGIN = 0.05
+"""A later revolution-count candidate whose first (coarse) solve is already more than this
+fraction longer than the best feasible shape so far is not refined: added check points only
+constrain it further, so it can neither become the best shape nor a hybrid rival
+(:data:`esail.methods.hybrid.RIVAL_MARGIN`, the same 5 %). Earth -> Mars 2029: the revs-1
+shape (1139 d against 504 d) skips four re-solves, 0.16 s of 0.5 s."""
 REFINE_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-3,
                 "warm_start_bound_push": 1e-5, "warm_start_mult_bound_push": 1e-5}
 """IPOPT settings of the warm re-solves after check points were added."""
@@ -485,22 +491,30 @@ class Bezier:
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [_forced(problem, self.revs)]
         results: list[ShapeResult] = []
+        settled: set[int] = set()
         budget = self.max_iter
         for cand in cands:
             # The NLP finds tf itself: a second flight-time guess for a revolution count that
-            # already gave a feasible shape finds the same shape again.
-            if any(r.revs == cand.revs and r.feasible for r in results):
+            # already gave a feasible shape (or one outrun by a feasible shape) finds the same
+            # shape again.
+            if cand.revs in settled:
                 continue
-            res = self.solve_candidate(problem, cand, max_iter=budget)
+            feasible = [r.shape.T for r in results if r.feasible]
+            below = min(feasible) * (1.0 + OUTRUN_MARGIN) if feasible else None
+            res = self.solve_candidate(problem, cand, max_iter=budget, refine_below=below)
+            if res.feasible or (res.converged and below is not None and res.shape.T > below):
+                settled.add(cand.revs)
             if not results and res.converged:
                 # As in the direct method: other revolution counts are checked, not chased.
                 budget = min(self.max_iter, max(60, 2 * res.iterations))
             results.append(res)
         return results
 
-    def solve_candidate(self, problem, cand, max_iter: int | None = None) -> ShapeResult:
+    def solve_candidate(self, problem, cand, max_iter: int | None = None,
+                        refine_below: float | None = None) -> ShapeResult:
         """Fit the cubic guess of candidate (T, sweep, revs) to degree n and optimise it; with
-        ``adaptive``, add the worst dense-grid points and re-solve warm (see the class)."""
+        ``adaptive``, add the worst dense-grid points and re-solve warm (see the class), unless
+        the first solve's flight time (TU) is already above ``refine_below``."""
         max_iter = max_iter or self.max_iter
         n = self.degree
         idx = self._initial_indices() if self.adaptive else None
@@ -519,7 +533,11 @@ class Bezier:
         converged, status = out["success"], out["status"]
         shape = self._shape(nlp, out["x"], ref)
         dist = self._distances(problem, shape)
-        while self.adaptive and converged and rounds < self.max_rounds:
+        outrun = refine_below is not None and shape.T > refine_below
+        if outrun and self.adaptive and converged:
+            status = (f"{status}; not refined: {shape.T * TU_DAYS:.1f} d already exceeds a "
+                      f"feasible shape by more than {OUTRUN_MARGIN:.0%}")
+        while self.adaptive and converged and not outrun and rounds < self.max_rounds:
             add = _worst_points(dist, self.refine_tol, idx)
             if add.size == 0:
                 break
