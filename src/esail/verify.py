@@ -44,6 +44,33 @@ def rhs_function(sail):
     return ca.Function("rhs", [x, kappa, d], [ca.vertcat(rdot, vdot)])
 
 
+class _Rhs:
+    """A CasADi Function of (y, kappa, d) evaluated in place through its buffer: SciPy calls
+    the right-hand side thousands of times per solution, and the usual call (NumPy -> DM ->
+    NumPy) costs about 45 us against about 1 us here. ``set_control`` fixes a segment's
+    controls; calling the object returns y' for the integrator."""
+
+    def __init__(self, f, width: int = 1):
+        self._buf, self._eval = f.buffer()
+        self._y = np.zeros(6 * width)
+        self._kappa = np.zeros(width)
+        self._d = np.zeros(3 * width)
+        self._out = np.zeros(6 * width)
+        self._width = width
+        for i, a in enumerate((self._y, self._kappa, self._d)):
+            self._buf.set_arg(i, memoryview(a))
+        self._buf.set_res(0, memoryview(self._out))
+
+    def set_control(self, kappa: float, d) -> None:
+        self._kappa[:] = kappa
+        self._d[:] = np.tile(np.asarray(d, dtype=float), self._width)
+
+    def __call__(self, _t, y):
+        self._y[:] = y  # column-major (6, width): state after state
+        self._eval()
+        return self._out.copy()
+
+
 def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
                        rtol=DEFAULT_RTOL, atol=DEFAULT_ATOL, dense=0):
     """Integrate piecewise-constant RTN controls with DOP853.
@@ -54,18 +81,13 @@ def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
     """
     from scipy.integrate import solve_ivp
 
-    f = rhs_function(sail)
+    rhs = _Rhs(rhs_function(sail))
     x = np.asarray(x0, dtype=float)
     out = [x.copy()]
     samples = []
     for k in range(len(t_nodes) - 1):
         start = restart[k] if restart is not None else x
-        dk = sail.d_from_angles(pitch[k], clock[k])
-        kk = float(kappa[k])
-
-        def rhs(_t, y, kk=kk, dk=dk):
-            return np.asarray(f(y, kk, dk)).ravel()
-
+        rhs.set_control(float(kappa[k]), sail.d_from_angles(pitch[k], clock[k]))
         t_eval = np.linspace(t_nodes[k], t_nodes[k + 1], dense) if dense else None
         sol = solve_ivp(rhs, (t_nodes[k], t_nodes[k + 1]), start, method="DOP853",
                         rtol=rtol, atol=atol, t_eval=t_eval)
@@ -87,16 +109,11 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
     """
     from scipy.integrate import solve_ivp
 
-    pair = rhs_function(sail).map(2)
+    rhs = _Rhs(rhs_function(sail).map(2), width=2)
     x = np.asarray(x0, dtype=float)
     path, ends = [x.copy()], []
     for k in range(len(t_nodes) - 1):
-        dk = sail.d_from_angles(pitch[k], clock[k])
-        kk = float(kappa[k])
-
-        def rhs(_t, y, kk=kk, dk=dk):
-            return np.asarray(pair(y.reshape(2, 6).T, kk, dk)).T.ravel()
-
+        rhs.set_control(float(kappa[k]), sail.d_from_angles(pitch[k], clock[k]))
         y0 = np.concatenate([x, np.asarray(nodes[k], dtype=float)])
         sol = solve_ivp(rhs, (t_nodes[k], t_nodes[k + 1]), y0, method="DOP853", rtol=rtol, atol=atol)
         x = sol.y[:6, -1]
