@@ -183,6 +183,32 @@ def test_continuation_restarts_from_the_exact_point_and_reuses_the_solver(earth_
     assert {key: id(solver) for key, solver in direct_module._SOLVERS.items()} == built
 
 
+def test_a_stalled_restart_is_retried_with_another_barrier_and_counts_every_iteration(earth_mars):
+    """With ``stall_iter`` an attempt that has not converged by then is retried from the same
+    start with the next barrier setting; the answer is the same optimum, its iteration count is
+    the total, and info["restarts"] lists the attempts. Three iterations cannot restart a
+    date 20 days later, so every attempt stalls."""
+    from esail.methods.direct import RETRY_BARRIERS
+
+    later = Rendezvous("mars", depart=earth_mars.departure_et + 20 * 86400.0, sail=ESail(1.0))
+    method = esail.Direct()
+    plain = method.solve_from_solution(later, earth_mars)
+    assert plain.converged and "restarts" not in plain.info
+    laddered = method.solve_from_solution(later, earth_mars, stall_iter=3)
+    tried = laddered.info["restarts"]
+    # every setting once, the direct method's own (adaptive, loqo) first and not again
+    assert tried == [{"barrier": b, "iterations": 3, "converged": False}
+                     for b in ["own", *RETRY_BARRIERS[1:]]]
+    assert laddered.iterations == 9 and not laddered.converged
+    # given room, the first attempt converges and nothing is retried
+    roomy = method.solve_from_solution(later, earth_mars, stall_iter=plain.iterations)
+    assert roomy.converged and "restarts" not in roomy.info
+    assert roomy.tf_days == pytest.approx(plain.tf_days, rel=1e-12)
+    # the budget bounds the attempts together
+    capped = method.solve_from_solution(later, earth_mars, max_iter=7, stall_iter=3)
+    assert capped.iterations <= 7 and not capped.converged
+
+
 def test_mapped_graph_gives_the_same_solve_as_the_inlined_one(earth_mars):
     """graph="mx" (one segment function mapped over the mesh) is the same NLP as "sx"."""
     problem = earth_mars.problem

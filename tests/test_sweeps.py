@@ -242,12 +242,12 @@ def test_a_warm_start_stopped_before_convergence_still_gets_the_cold_solve():
     from esail.sweeps.runner import solve_with_policy
 
     capped, cold = _solution(False, True, 10.1), _solution(True, True, 10.0)
-    method = SimpleNamespace(max_iter=2000, solve_from_solution=lambda p, w, max_iter: capped,
+    method = SimpleNamespace(max_iter=2000, solve_from_solution=lambda p, w, **kw: capped,
                              solve=lambda p: cold)
     sol, how = solve_with_policy(None, method, object(), "fallback")
     assert sol is cold and how == "previous+cold"
     done = _solution(True, True, 10.2)
-    method.solve_from_solution = lambda p, w, max_iter: done
+    method.solve_from_solution = lambda p, w, **kw: done
     assert solve_with_policy(None, method, object(), "fallback") == (done, "previous")
 
 

@@ -21,7 +21,7 @@ import math
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,6 +32,14 @@ from . import guess as guesses
 
 NX = 7  # r (3), v (3), t
 MAX_SEGMENTS = 5000
+RETRY_BARRIERS = (
+    {"mu_strategy": "adaptive", "mu_oracle": "loqo"},
+    {"mu_strategy": "adaptive", "mu_oracle": "quality-function"},
+    {"mu_strategy": "monotone", "mu_init": 1e-6},
+)
+"""Barrier settings a stalled continuation restart is retried with, in order (those equal to
+the first attempt's are skipped); see :meth:`Direct.solve_from_solution`."""
+_BARRIER_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "loqo"}
 
 
 @dataclass
@@ -208,7 +216,8 @@ class Direct:
         """Mesh size for an azimuth sweep (rad): ``segments_per_rev`` per revolution."""
         return max(self.min_segments, int(math.ceil(self.segments_per_rev * sweep / guesses.TWO_PI)))
 
-    def solve_from_solution(self, problem, previous: Solution, max_iter=None) -> Solution:
+    def solve_from_solution(self, problem, previous: Solution, max_iter=None,
+                            stall_iter: int | None = None) -> Solution:
         """Continuation: warm-start from an earlier solution (e.g. a neighbouring launch date).
 
         When ``previous`` is a direct solution of the same NLP structure (same mesh and
@@ -217,7 +226,41 @@ class Direct:
         date instead of 67). Otherwise its node states and controls are interpolated onto this
         method's mesh in the Sundman variable s, and the departure and arrival are re-imposed
         by the NLP.
+
+        ``stall_iter``: give each attempt at most this many iterations; one that has not
+        converged by then is retried from the same start with the next barrier setting of
+        ``RETRY_BARRIERS``, within ``max_iter`` in all, and the best attempt
+        (:attr:`Solution.rank`) is returned. A restart can stall for hundreds of iterations
+        under Hessian regularisation with one barrier setting and converge in tens with
+        another: Earth -> Mars 2028-09-04 from 2028-08-30, 365 iterations with the hybrid's
+        monotone barrier, 30 with the adaptive one; 2030-12-21 from 2030-12-16, 400 without
+        converging, then 18.
         """
+        budget = max_iter or self.max_iter
+        if stall_iter is None or stall_iter >= budget:
+            return self._solve_from_solution(problem, previous, budget)
+        own = {**_BARRIER_DEFAULTS, **{k: v for k, v in self.ipopt_options.items()
+                                       if k in ("mu_strategy", "mu_oracle", "mu_init")}}
+        settings = [{}] + [b for b in RETRY_BARRIERS if not b.items() <= own.items()]
+        best, spent, tried = None, 0, []
+        for barrier in settings:
+            if spent >= budget:
+                break
+            method = replace(self, ipopt_options={**self.ipopt_options, **barrier}) if barrier else self
+            sol = method._solve_from_solution(problem, previous, min(stall_iter, budget - spent))
+            spent += max(sol.iterations, 0)
+            tried.append({"barrier": barrier or "own", "iterations": sol.iterations,
+                          "converged": sol.converged})
+            if best is None or sol.rank < best.rank:
+                best = sol
+            if sol.converged:
+                break
+        if len(tried) > 1:
+            best.info["restarts"] = tried
+            best.iterations = spent  # the solve's cost; info["restarts"] has the attempts
+        return best
+
+    def _solve_from_solution(self, problem, previous: Solution, max_iter) -> Solution:
         # A primal warm start: start IPOPT close to the guess rather than pushed inside the bounds.
         warm = {"warm_start_init_point": "yes", "warm_start_bound_push": 1e-9,
                 "warm_start_mult_bound_push": 1e-9}

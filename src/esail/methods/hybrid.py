@@ -150,12 +150,14 @@ class Hybrid:
         """The direct stage's IPOPT iteration cap."""
         return self.direct.max_iter
 
-    def solve_from_solution(self, problem, previous: Solution, max_iter=None) -> Solution:
+    def solve_from_solution(self, problem, previous: Solution, max_iter=None,
+                            stall_iter: int | None = None) -> Solution:
         """Continuation (a launch window's next date): the direct stage alone, warm-started from
-        ``previous`` (:meth:`Direct.solve_from_solution`); a neighbour's solution is a better
-        start than a Bezier shape. Sweeps fall back to :meth:`solve` when it does not verify."""
+        ``previous`` (:meth:`Direct.solve_from_solution`, ``stall_iter`` as there); a
+        neighbour's solution is a better start than a Bezier shape. Sweeps fall back to
+        :meth:`solve` when it does not verify."""
         direct = dataclasses.replace(self.direct, graph="sx")  # one instance serves the chain
-        sol = direct.solve_from_solution(problem, previous, max_iter=max_iter)
+        sol = direct.solve_from_solution(problem, previous, max_iter=max_iter, stall_iter=stall_iter)
         if sol.converged and not sol.verified and direct.segments is None:
             sol = direct.refine(problem, sol)
         sol.method = self.to_dict()

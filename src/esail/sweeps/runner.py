@@ -31,6 +31,12 @@ WARM_MAX_ITER = 400
 """IPOPT iteration cap of a warm-started solve: a neighbour's solution converges in tens of
 iterations, and one that has not converged by this cap is a worse start than the method's own."""
 
+WARM_STALL_ITER = 60
+"""Iterations per attempt of a warm-started solve; one that has not converged by then is retried
+from the same start with another barrier setting (:meth:`esail.Direct.solve_from_solution`).
+Earth -> Mars 2028-2030, 217 warm-started dates: median 24 iterations, 90th percentile 42, 7
+above 60 (of which two took 190 and 365, and one stopped at 400 unconverged)."""
+
 _ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -105,7 +111,8 @@ def solve_with_policy(problem, method, warm, policy: str = "fallback"):
     """
     if warm is None or policy == "cold" or not hasattr(method, "solve_from_solution"):
         return method.solve(problem), "cold"
-    first = method.solve_from_solution(problem, warm, max_iter=min(WARM_MAX_ITER, method.max_iter))
+    first = method.solve_from_solution(problem, warm, max_iter=min(WARM_MAX_ITER, method.max_iter),
+                                       stall_iter=WARM_STALL_ITER)
     if _interrupted():
         raise KeyboardInterrupt
     if policy == "fallback" and first.verified and first.converged:
