@@ -307,3 +307,20 @@ def test_a_candidate_already_outrun_by_a_feasible_shape_is_not_refined(mars):
     assert outrun.converged and not outrun.feasible and "not refined" in outrun.status
     assert outrun.shape.T > first.shape.T * 1.05
     assert outrun.feasibility["refinement_rounds"] == 0
+
+
+def test_a_shape_found_again_from_another_guess_is_not_a_rival():
+    """The hybrid's rivals: another count's feasible shape with the best one's flight time is
+    that shape again (Earth -> Mars 2030-10-27, revs 0 and 1 at 664.5717653 d), one 3 % longer
+    is a rival, one 10 % longer is not."""
+    from types import SimpleNamespace
+
+    from esail.methods.hybrid import RIVAL_MARGIN, _rivals
+
+    def shape(revs, T, feasible=True):
+        return SimpleNamespace(revs=revs, feasible=feasible, shape=SimpleNamespace(T=T))
+
+    best = shape(1, 11.4327)
+    same, close, far = shape(0, 11.4327 * (1 + 1e-12)), shape(2, 11.4327 * 1.03), shape(3, 11.4327 * 1.1)
+    assert RIVAL_MARGIN == 0.05
+    assert _rivals([best, same, close, far], best, RIVAL_MARGIN) == [close]

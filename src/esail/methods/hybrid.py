@@ -59,6 +59,12 @@ shape (1268 d) to the direct method's own 1262 d. Didymos' families (980 and 107
 Mars' (504 and 1142 d) are further apart: one direct stage."""
 
 
+SAME_SHAPE_RTOL = 1e-7
+"""A feasible shape of another revolution count whose flight time equals the best one's to
+this relative tolerance is the same shape, found from another guess, not a rival (Earth -> Mars
+2030-10-27: the revs-0 and revs-1 guesses both end at 664.5717653 d)."""
+
+
 @dataclass
 class Hybrid:
     """Bezier first (``degree``, ``check_points``, ``revs``), then :class:`Direct`
@@ -191,6 +197,8 @@ def _rivals(results, best, margin: float) -> list:
     for r in results:
         if r.revs == best.revs or not np.isfinite(r.shape.T) or r.shape.T > best.shape.T * (1.0 + margin):
             continue
+        if r.feasible and abs(r.shape.T - best.shape.T) <= SAME_SHAPE_RTOL * best.shape.T:
+            continue  # another count's guess that found the best shape itself
         key = (0 if r.feasible else 1, r.shape.T)
         if r.revs not in out or key < out[r.revs][0]:
             out[r.revs] = (key, r)
