@@ -247,8 +247,18 @@ def test_a_warm_start_stopped_before_convergence_still_gets_the_cold_solve():
     sol, how = solve_with_policy(None, method, object(), "fallback")
     assert sol is cold and how == "previous+cold"
     done = _solution(True, True, 10.2)
-    method.solve_from_solution = lambda p, w, **kw: done
+    asked = {}
+
+    def warm(p, w, **kw):
+        asked.update(kw)
+        return done
+
+    method.solve_from_solution = warm
     assert solve_with_policy(None, method, object(), "fallback") == (done, "previous")
+    # the warm start is capped, and retried with another barrier when it stalls
+    from esail.sweeps.runner import WARM_MAX_ITER, WARM_STALL_ITER
+
+    assert asked == {"max_iter": WARM_MAX_ITER, "stall_iter": WARM_STALL_ITER}
 
 
 def test_solution_rank_orders_verified_optima_first():
