@@ -12,6 +12,7 @@ import typer
 
 from .. import __version__
 from .common import FRAME_NOTE, console, handle_errors, print_json
+from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
 
 app = typer.Typer(
     name="esail",
@@ -110,11 +111,11 @@ def state(
 @app.command()
 @handle_errors
 def sail(
-    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    ac: Ac = 1.0,
     r: float = typer.Option(1.0, "--r", help="Distance from the Sun, AU."),
-    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
-    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
-    kind: str = typer.Option("esail", "--sail", help="esail or photon."),
+    alpha_max: AlphaMax = 90.0,
+    throttle: Throttle = "free",
+    kind: SailKind = "esail",
     json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
 ):
     """The force bubble in numbers: the attainable thrust at distance R from the Sun."""
@@ -160,16 +161,16 @@ def transfer(
     departure: Optional[str] = typer.Argument(None, help="Departure body (e.g. earth)."),
     target: Optional[str] = typer.Argument(None, help="Target body (e.g. mars, jupiter, didymos)."),
     depart: Optional[str] = typer.Option(None, "--depart", help="Departure epoch, YYYY-MM-DD (TDB; append ' UTC' for UTC) or JD."),
-    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    ac: Ac = 1.0,
     method: Optional[str] = typer.Option(None, "--method", help="Solution method: direct, bezier or hybrid (Bezier, then direct from its shape). Default: esail.methods.DEFAULT_METHOD."),
     degree: Optional[int] = typer.Option(None, "--degree", help="Bezier degree of each coordinate (bezier, hybrid; default 12)."),
     check_points: Optional[int] = typer.Option(None, "--check-points", help="Resolution m of the Bezier shape's feasibility check: S is measured on 10 m + 1 points and enforced at the worst of them (default 150)."),
-    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1], coasting allowed) or on (kappa = 1)."),
-    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
-    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
-    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized from the expected revolutions)."),
+    throttle: Throttle = "free",
+    alpha_max: AlphaMax = 90.0,
+    kind: SailKind = "esail",
+    segments: Segments = None,
     revs: Optional[int] = typer.Option(None, "--revs", help="Force the number of whole revolutions (default: search)."),
-    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days (default 7300, clipped to the ephemeris)."),
+    max_days: MaxDays = None,
     depart_between: Optional[Tuple[str, str]] = typer.Option(None, "--depart-between", help="Free departure epoch: EARLIEST LATEST (dates as for --depart); --depart, if given, is the first guess."),
     kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
     elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining the target."),

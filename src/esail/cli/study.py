@@ -9,6 +9,9 @@ from typing import Optional
 import typer
 
 from .common import console, handle_errors, print_json
+from .options import (
+    Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, Scheduler
+)
 
 study_app = typer.Typer(
     name="study",
@@ -31,15 +34,15 @@ def ac_command(
     depart: str = typer.Option(..., "--depart", help="Departure date, YYYY-MM-DD (TDB)."),
     ac: str = typer.Option("0.5,0.6,0.8,1.0,1.1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated."),
     method: str = typer.Option("hybrid", "--method", help="Solution method: hybrid (default: a fresh Bezier shape per a_c), direct (warm-started from the neighbouring a_c) or bezier."),
-    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
-    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
-    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
-    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
-    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
-    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
-    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
+    throttle: Throttle = "free",
+    alpha_max: AlphaMax = 90.0,
+    kind: SailKind = "esail",
+    max_days: MaxDays = None,
+    segments: Segments = None,
+    candidates: Candidates = None,
+    max_iter: MaxIter = None,
     workers: Optional[int] = typer.Option(1, "--workers", help="Worker processes (default 1: the a_c values are one continuation chain)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
+    scheduler: Scheduler = None,
     out: Optional[str] = typer.Option(None, "--out", help="Directory for study.csv, study.json, study.png and the store."),
     json_out: bool = typer.Option(False, "--json", help="Print the study as JSON."),
 ):
@@ -126,10 +129,10 @@ def degree(
     target: str = typer.Argument(..., help="Target body (e.g. dionysus)."),
     depart: str = typer.Option(..., "--depart", help="Departure epoch, YYYY-MM-DD (TDB) or JD."),
     degrees: str = typer.Option("6:40:2", "--degrees", help="Bezier degrees: FIRST:LAST[:STEP] (inclusive) or a comma list."),
-    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    ac: Ac = 1.0,
     check_points: int = typer.Option(150, "--check-points", help="Check points per shape (at least the degree)."),
     revs: Optional[int] = typer.Option(None, "--revs", help="Force the number of whole revolutions (default: search)."),
-    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
+    max_days: MaxDays = None,
     json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON."),
     csv_out: bool = typer.Option(False, "--csv", help="Print the rows as CSV."),
 ):

@@ -8,6 +8,10 @@ from typing import Optional
 import typer
 
 from .common import handle_errors, print_json
+from .options import (
+    AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, DateFrom, DateTo,
+    Workers, Scheduler
+)
 
 survey_app = typer.Typer(
     name="survey",
@@ -23,23 +27,23 @@ survey_app = typer.Typer(
 def run(
     targets: Optional[str] = typer.Option(None, "--targets", help="Comma-separated targets, e.g. mars,didymos,dionysus."),
     catalog: Optional[str] = typer.Option(None, "--catalog", help="File of target names (one per line, or CSV with a 'name' column)."),
-    date_from: str = typer.Option(..., "--from", help="First departure date, YYYY-MM-DD (TDB)."),
-    date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
+    date_from: DateFrom = ...,
+    date_to: DateTo = ...,
     step: float = typer.Option(..., "--step", help="Days between departure dates."),
     store_path: str = typer.Option(..., "--store", help="SQLite result store (created if missing; re-run to resume)."),
     departure: str = typer.Option("earth", "--departure", help="Departure body."),
     ac: str = typer.Option("1", "--ac", help="Characteristic accelerations, mm/s^2, comma-separated (e.g. 0.5,1)."),
     method: str = typer.Option("direct", "--method", help="Solution methods, comma-separated: direct (continuation between dates), hybrid, bezier."),
-    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
-    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
-    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
-    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
-    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
-    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
-    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
+    throttle: Throttle = "free",
+    alpha_max: AlphaMax = 90.0,
+    kind: SailKind = "esail",
+    max_days: MaxDays = None,
+    segments: Segments = None,
+    candidates: Candidates = None,
+    max_iter: MaxIter = None,
     chain: int = typer.Option(12, "--chain", help="Dates per continuation chain (1: every case a cold solve)."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
+    workers: Workers = None,
+    scheduler: Scheduler = None,
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Re-solve cases stored as failed (not verified)."),
     json_out: bool = typer.Option(False, "--json", help="Print the run's counts as JSON."),
 ):

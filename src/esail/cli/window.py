@@ -7,6 +7,10 @@ from typing import Optional
 import typer
 
 from .common import handle_errors, print_json
+from .options import (
+    Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, DateFrom,
+    DateTo, Workers, Scheduler
+)
 
 WINDOW_COLUMNS = ["kind", "depart_tdb", "departure_tdb", "arrival_tdb", "tf_days", "status",
                   "position_miss_km", "velocity_miss_m_s", "iterations", "solve_time_s",
@@ -17,22 +21,22 @@ WINDOW_COLUMNS = ["kind", "depart_tdb", "departure_tdb", "arrival_tdb", "tf_days
 def window(
     departure: str = typer.Argument(..., help="Departure body (e.g. earth)."),
     target: str = typer.Argument(..., help="Target body (e.g. mars, didymos)."),
-    date_from: str = typer.Option(..., "--from", help="First departure date, YYYY-MM-DD (TDB)."),
-    date_to: str = typer.Option(..., "--to", help="Last departure date, YYYY-MM-DD (TDB)."),
+    date_from: DateFrom = ...,
+    date_to: DateTo = ...,
     step: float = typer.Option(10.0, "--step", help="Days between departure dates."),
-    ac: float = typer.Option(1.0, "--ac", help="Characteristic acceleration at 1 AU, mm/s^2."),
+    ac: Ac = 1.0,
     method: str = typer.Option("hybrid", "--method", help="Solution method: hybrid (cold dates Bezier then direct, the others warm-started from their neighbour), direct (the same with the direct method's own guesses) or bezier (every date from its own shapes)."),
-    throttle: str = typer.Option("free", "--throttle", help="free (kappa in [0,1]) or on (kappa = 1)."),
-    alpha_max: float = typer.Option(90.0, "--alpha-max", help="Pitch cap, degrees in (0, 90]."),
-    kind: str = typer.Option("esail", "--sail", help="Sail model: esail or photon."),
-    max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on the flight time, days."),
-    segments: Optional[int] = typer.Option(None, "--segments", help="Control segments (default: sized per revolution)."),
-    candidates: Optional[int] = typer.Option(None, "--candidates", help="Initial guesses tried by a cold solve (default 3)."),
-    max_iter: Optional[int] = typer.Option(None, "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates)."),
+    throttle: Throttle = "free",
+    alpha_max: AlphaMax = 90.0,
+    kind: SailKind = "esail",
+    max_days: MaxDays = None,
+    segments: Segments = None,
+    candidates: Candidates = None,
+    max_iter: MaxIter = None,
     refine: int = typer.Option(3, "--refine", help="Refine this many best local minima with the departure date free (0: off)."),
     chain: Optional[int] = typer.Option(None, "--chain", help="Dates per continuation chain (default: the dates in 4 chains, at least 12 a chain; 1: every date a cold solve)."),
-    workers: Optional[int] = typer.Option(None, "--workers", help="Local worker processes (default: one per core; 1: this process)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT."),
+    workers: Workers = None,
+    scheduler: Scheduler = None,
     out: Optional[str] = typer.Option(None, "--out", help="Directory for window.csv, window.json, window.png, the store and best/."),
     report: bool = typer.Option(False, "--report", help="Also write the best solution's report (needs --out)."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Re-solve dates that failed in an earlier run of this --out."),

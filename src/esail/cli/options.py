@@ -1,0 +1,27 @@
+"""Options several commands share, declared once (Typer's ``Annotated`` form); each command
+keeps its default in its own signature, e.g. ``throttle: Throttle = "free"``."""
+
+from __future__ import annotations
+
+from typing import Annotated, Optional
+
+import typer
+
+Ac = Annotated[float, typer.Option("--ac", help="Characteristic acceleration at 1 AU, mm/s^2.")]
+Throttle = Annotated[str, typer.Option("--throttle", help="free (kappa in [0,1], coasting allowed) or on (kappa = 1).")]
+AlphaMax = Annotated[float, typer.Option("--alpha-max", help="Pitch cap, degrees in (0, 90].")]
+SailKind = Annotated[str, typer.Option("--sail", help="Sail model: esail or photon.")]
+Segments = Annotated[Optional[int], typer.Option(
+    "--segments", help="Control segments (default: sized from the expected revolutions).")]
+MaxDays = Annotated[Optional[float], typer.Option(
+    "--max-days", help="Upper bound on the flight time, days (default 7300, clipped to the ephemeris).")]
+Candidates = Annotated[Optional[int], typer.Option(
+    "--candidates", help="Initial guesses tried by a cold solve (default 3).")]
+MaxIter = Annotated[Optional[int], typer.Option(
+    "--max-iter", help="IPOPT iterations per cold solve (default 2000; bounds the cost of hard dates).")]
+DateFrom = Annotated[str, typer.Option("--from", help="First departure date, YYYY-MM-DD (TDB).")]
+DateTo = Annotated[str, typer.Option("--to", help="Last departure date, YYYY-MM-DD (TDB).")]
+Workers = Annotated[Optional[int], typer.Option(
+    "--workers", help="Local worker processes (default: one per core; 1: this process).")]
+Scheduler = Annotated[Optional[str], typer.Option(
+    "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT.")]
