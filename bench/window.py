@@ -1,7 +1,7 @@
 """Benchmark: an Earth -> Mars launch window with the default method, on 1 and 2 workers.
 
-Prints, per worker count: wall time, CPU time of the process tree (the Dask workers included),
-cases per second, verified/failed counts, the number of
+Prints, per worker count: wall time, CPU time of the process tree (the Dask workers included)
+and of this process alone, cases per second, verified/failed counts, the number of
 dates the repair pass re-solved, and the best date and flight time. Not part of the test
 suite. The figures depend on the machine's load: the script prints the load average too.
 
@@ -80,10 +80,11 @@ def main():
         t0 = time.perf_counter()
         path = ":memory:" if args.store is None else f"{args.store}-w{n}.sqlite"
         with Store(path) as store, open_executor(workers=n) as ex:
-            cpu0 = tree_cpu_s()
+            cpu0, main0 = tree_cpu_s(), time.process_time()
             res = window(tmpl, dates, store, ex, step_days=args.step, refine_count=args.refine,
                          chain_length=args.chain, on_event=event)
             cpu = tree_cpu_s() - cpu0  # before the workers exit
+            main = time.process_time() - main0  # this process: scheduler, store (and, serially, the solves)
         wall = time.perf_counter() - t0
         grid = res["grid"]
         per_case = sum(r["wall_time_s"] or 0.0 for r in grid) / max(len(grid), 1)
@@ -92,7 +93,8 @@ def main():
         print(f"{n:7d} {wall:9.1f} {counts['result'] / wall:8.2f} {ok:8d} {len(grid) - ok:6d} "
               f"{counts['repair']:8d} {str(best.get('departure_tdb'))[:16]:>15} "
               f"{best.get('tf_days', float('nan')):8.2f}  {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
-              f"  (mean {per_case:.1f} s per grid case on its worker; CPU {cpu:.0f} s in all)",
+              f"  (mean {per_case:.1f} s per grid case on its worker; CPU {cpu:.0f} s in all, "
+              f"{main:.1f} s in this process)",
               flush=True)
         for note in res["notes"]:
             print(f"        note: {note}")
