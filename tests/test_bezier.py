@@ -304,7 +304,7 @@ def test_a_candidate_already_outrun_by_a_feasible_shape_is_not_refined(mars):
     assert first.revs == 0 and first.feasible and first.shape.T * TU_DAYS < 510
     assert [r.revs for r in others] == [1]
     outrun = others[0]
-    assert outrun.converged and not outrun.feasible and "not refined" in outrun.status
+    assert outrun.outrun and outrun.converged and not outrun.feasible and "not refined" in outrun.status
     assert outrun.shape.T > first.shape.T * 1.05
     assert outrun.feasibility["refinement_rounds"] == 0
 

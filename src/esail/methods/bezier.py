@@ -375,6 +375,8 @@ class ShapeResult:
     solve_time_s: float
     feasibility: dict
     solve_cpu_s: float = float("nan")
+    outrun: bool = False
+    """Converged, but already longer than a feasible shape's bound, so not refined."""
 
     @property
     def feasible(self) -> bool:
@@ -502,7 +504,7 @@ class Bezier:
             feasible = [r.shape.T for r in results if r.feasible]
             below = min(feasible) * (1.0 + OUTRUN_MARGIN) if feasible else None
             res = self.solve_candidate(problem, cand, max_iter=budget, refine_below=below)
-            if res.feasible or (res.converged and below is not None and res.shape.T > below):
+            if res.feasible or res.outrun:
                 settled.add(cand.revs)
             if not results and res.converged:
                 # As in the direct method: other revolution counts are checked, not chased.
@@ -533,8 +535,8 @@ class Bezier:
         converged, status = out["success"], out["status"]
         shape = self._shape(nlp, out["x"], ref)
         dist = self._distances(problem, shape)
-        outrun = refine_below is not None and shape.T > refine_below
-        if outrun and self.adaptive and converged:
+        outrun = bool(converged) and refine_below is not None and shape.T > refine_below
+        if outrun and self.adaptive:
             status = (f"{status}; not refined: {shape.T * TU_DAYS:.1f} d already exceeds a "
                       f"feasible shape by more than {OUTRUN_MARGIN:.0%}")
         while self.adaptive and converged and not outrun and rounds < self.max_rounds:
@@ -578,6 +580,7 @@ class Bezier:
             shape=shape, guess=guess, revs=cand.revs, converged=bool(converged), status=str(status),
             iterations=int(iterations), solve_time_s=solve_s, solve_cpu_s=cpu_s,
             feasibility=self._feasibility_dict(problem, shape, dist, len(nlp["tau"]), rounds),
+            outrun=outrun,
         )
 
     def _scan_start(self, problem, cand):

@@ -32,14 +32,15 @@ from . import guess as guesses
 
 NX = 7  # r (3), v (3), t
 MAX_SEGMENTS = 5000
+BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "loqo"}
+"""IPOPT's barrier update in every direct solve unless ``ipopt_options`` say otherwise."""
 RETRY_BARRIERS = (
-    {"mu_strategy": "adaptive", "mu_oracle": "loqo"},
+    BARRIER,
     {"mu_strategy": "adaptive", "mu_oracle": "quality-function"},
     {"mu_strategy": "monotone", "mu_init": 1e-6},
 )
 """Barrier settings a stalled continuation restart is retried with, in order (those equal to
 the first attempt's are skipped); see :meth:`Direct.solve_from_solution`."""
-_BARRIER_DEFAULTS = {"mu_strategy": "adaptive", "mu_oracle": "loqo"}
 
 
 @dataclass
@@ -239,7 +240,7 @@ class Direct:
         budget = max_iter or self.max_iter
         if stall_iter is None or stall_iter >= budget:
             return self._solve_from_solution(problem, previous, budget)
-        own = {**_BARRIER_DEFAULTS, **{k: v for k, v in self.ipopt_options.items()
+        own = {**BARRIER, **{k: v for k, v in self.ipopt_options.items()
                                        if k in ("mu_strategy", "mu_oracle", "mu_init")}}
         settings = [{}] + [b for b in RETRY_BARRIERS if not b.items() <= own.items()]
         best, spent, tried = None, 0, []
@@ -307,8 +308,7 @@ class Direct:
             "ipopt.tol": self.tol,
             "ipopt.constr_viol_tol": self.constr_tol,
             "ipopt.acceptable_iter": 0,
-            "ipopt.mu_strategy": "adaptive",
-            "ipopt.mu_oracle": "loqo",
+            **{f"ipopt.{k}": v for k, v in BARRIER.items()},
         }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
         solver, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted, self.graph)
