@@ -23,14 +23,25 @@ from .sail import ESail, PhotonSail, make_sail
 from .solution import Solution
 
 
-def solve(problem, method=None) -> Solution:
+def solve(problem, method=None, *, max_time_s: float | None = None, progress=None) -> Solution:
     """Solve ``problem`` with ``method`` (default: ``esail.methods.DEFAULT_METHOD``); the
-    result is verified."""
+    result is verified.
+
+    ``max_time_s``: wall-time budget in seconds (None: no limit); when it is spent the solve
+    stops and returns the best result it has (``converged`` False, its ``solver_status``
+    saying it gave up). ``progress``: a callable receiving progress events (dicts with
+    ``stage``, ``elapsed_s`` and, per IPOPT iteration, ``iteration`` and ``inf_pr``), e.g.
+    ``esail.budget.ProgressPrinter()`` for stderr. Ctrl-C stops the solve at once
+    (``KeyboardInterrupt``). See :mod:`esail.budget`.
+    """
+    from . import budget
+
     if method is None:
         from .methods import make_method
 
         method = make_method()
-    return method.solve(problem)
+    with budget.solving(max_time_s=max_time_s, progress=progress):
+        return method.solve(problem)
 
 
 __all__ = [

@@ -12,6 +12,7 @@ import typer
 
 from .. import __version__
 from .common import FRAME_NOTE, console, handle_errors, print_json
+from ..budget import DEFAULT_MAX_TIME_S
 from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
 
 app = typer.Typer(
@@ -180,6 +181,8 @@ def transfer(
     no_plots: bool = typer.Option(False, "--no-plots", help="With --out, skip the PNG figures."),
     json_out: bool = typer.Option(False, "--json", help="Print the solution summary as JSON."),
     verbose: bool = typer.Option(False, "--verbose", help="Show IPOPT's iterations."),
+    max_time: float = typer.Option(DEFAULT_MAX_TIME_S, "--max-time", help="Wall-time budget of the solve, seconds: when it is spent the solve stops with its best result (exit 1 unless it converged and verified)."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress lines on stderr."),
 ):
     """Minimum-time rendezvous from DEPARTURE to TARGET, verified by independent integration.
 
@@ -220,7 +223,15 @@ def transfer(
         if not parent.exists():
             raise InputError(f"--out {out}: the parent directory {parent} does not exist.")
     plots = _plot_options(out, report, no_plots)
-    sol = solver.solve(problem)
+    from ..budget import ProgressPrinter, solving
+
+    printer = None if quiet else ProgressPrinter()
+    try:
+        with solving(max_time_s=max_time, progress=printer):
+            sol = solver.solve(problem)
+    finally:
+        if printer is not None:
+            printer.close()
     paths = sol.write(out, plots=plots, report=report) if out is not None else {}
     if report and out is None:
         paths["report"] = sol.report("report.html")
@@ -234,7 +245,7 @@ def transfer(
         import sys
 
         status = sol.solver_status
-        reason = status if status.startswith(("infeasible", "no feasible")) else f"the solver did not converge: {status}"
+        reason = status if status.startswith(("infeasible", "no feasible", "gave up")) else f"the solver did not converge: {status}"
         sys.stderr.write(f"error: {reason}\n")
         raise typer.Exit(EXIT_NOT_CONVERGED)
     if not sol.verified:

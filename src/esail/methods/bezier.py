@@ -32,6 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .. import budget
 from ..errors import InputError
 from ..solution import Solution
 from ..units import TU_DAYS
@@ -457,6 +458,10 @@ class Bezier:
     # ------------------------------------------------------------------ public
     def solve(self, problem) -> Solution:
         """Best feasible shape over the revolution-count candidates, as a verified Solution."""
+        with budget.solving():
+            return self._solve(problem)
+
+    def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
         results = self.solve_shapes(problem)
         best = self.best(results)
@@ -494,21 +499,25 @@ class Bezier:
             cands = [c for c in cands if c.revs == self.revs] or [_forced(problem, self.revs)]
         results: list[ShapeResult] = []
         settled: set[int] = set()
-        budget = self.max_iter
-        for cand in cands:
+        iter_cap = self.max_iter
+        run = budget.current()
+        for i, cand in enumerate(cands):
             # The NLP finds tf itself: a second flight-time guess for a revolution count that
             # already gave a feasible shape (or one outrun by a feasible shape) finds the same
             # shape again.
             if cand.revs in settled:
                 continue
+            if results and run.expired():
+                break
+            run.stage(f"bezier: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
             feasible = [r.shape.T for r in results if r.feasible]
             below = min(feasible) * (1.0 + OUTRUN_MARGIN) if feasible else None
-            res = self.solve_candidate(problem, cand, max_iter=budget, refine_below=below)
+            res = self.solve_candidate(problem, cand, max_iter=iter_cap, refine_below=below)
             if res.feasible or res.outrun:
                 settled.add(cand.revs)
             if not results and res.converged:
                 # As in the direct method: other revolution counts are checked, not chased.
-                budget = min(self.max_iter, max(60, 2 * res.iterations))
+                iter_cap = min(self.max_iter, max(60, 2 * res.iterations))
             results.append(res)
         return results
 
@@ -539,7 +548,8 @@ class Bezier:
         if outrun and self.adaptive:
             status = (f"{status}; not refined: {shape.T * TU_DAYS:.1f} d already exceeds a "
                       f"feasible shape by more than {OUTRUN_MARGIN:.0%}")
-        while self.adaptive and converged and not outrun and rounds < self.max_rounds:
+        while self.adaptive and converged and not outrun and rounds < self.max_rounds \
+                and not budget.current().expired():
             add = _worst_points(dist, self.refine_tol, idx)
             if add.size == 0:
                 break
@@ -731,10 +741,11 @@ class Bezier:
         return nlp
 
     def _solver(self, nlp, max_iter: int, warm: bool = False):
-        """IPOPT on the NLP with an iteration limit (one instance per limit and start kind)."""
-        solver = nlp["solvers"].get((max_iter, warm))
-        if solver is not None:
-            return solver
+        """IPOPT on the NLP with an iteration limit (one instance per limit and start kind), and
+        its iteration monitor (:func:`esail.budget.iteration_monitor`)."""
+        entry = nlp["solvers"].get((max_iter, warm))
+        if entry is not None:
+            return entry
         import casadi as ca
 
         opts = {
@@ -753,24 +764,26 @@ class Bezier:
         opts.update({f"ipopt.{k}": v for k, v in self.ipopt_options.items()})
         if self.structured_derivatives:
             opts.update(nlp["options"])
-        solver = ca.nlpsol("bezier", "ipopt", nlp["nlp"], opts)
-        nlp["solvers"][(max_iter, warm)] = solver
-        return solver
+        expr = nlp["nlp"]
+        monitor = budget.iteration_monitor(expr["x"].numel(), expr["g"].numel(), expr["p"].numel())
+        entry = (ca.nlpsol("bezier", "ipopt", expr, {**opts, "iteration_callback": monitor}), monitor)
+        nlp["solvers"][(max_iter, warm)] = entry
+        return entry
 
     def _run(self, nlp, max_iter, x0, ref, lam_x=None, lam_g=None, warm=False) -> dict:
         """One IPOPT solve; its outcome, multipliers and wall time."""
-        solver = self._solver(nlp, max_iter, warm)
+        solver, monitor = self._solver(nlp, max_iter, warm)
         args = dict(x0=x0, p=ref, lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"])
         if lam_x is not None:
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         t_solve, c_solve = time.perf_counter(), time.process_time()
-        res = solver(**args)
+        res = budget.call_solver(solver, monitor, nlp, **args)
         solve_s, cpu_s = time.perf_counter() - t_solve, time.process_time() - c_solve
         stats = solver.stats()
         return {"x": np.asarray(res["x"]).ravel(), "lam_x": np.asarray(res["lam_x"]).ravel(),
                 "lam_g": np.asarray(res["lam_g"]).ravel(), "solve_s": solve_s, "cpu_s": cpu_s,
                 "success": bool(stats.get("success", False)),
-                "status": str(stats.get("return_status", "unknown")),
+                "status": budget.stopped_status(str(stats.get("return_status", "unknown"))),
                 "iterations": int(stats.get("iter_count", -1))}
 
     def _shape(self, nlp, x, ref) -> BezierShape:

@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 
+from .. import budget
 from ..units import DAY_S, MU, TU_DAYS, TU_S
 from . import guess as guesses
 
@@ -257,9 +258,13 @@ def solve(direct, problem):
     h_dep, h_tgt = h_dep / np.linalg.norm(h_dep), h_tgt / np.linalg.norm(h_tgt)
 
     # 1. Circular orbits of growing radius, phase free.
+    run = budget.current()
     sol = None
     rs = radii(float(np.linalg.norm(r0)), a_target)
-    for R in rs:
+    for i, R in enumerate(rs):
+        if sol is not None and run.expired():
+            return finish(sol)
+        run.stage(f"continuation: circular orbit {i + 1} of {len(rs)}, R = {R:.2f} AU")
         lam = R / a_target
         normal = (1.0 - lam) * h_dep + lam * h_tgt
         half = math.pi * R ** 1.5
@@ -294,6 +299,9 @@ def solve(direct, problem):
     delta0 = float(shifts[int(np.argmin(np.linalg.norm(pos - r_end, axis=1)))])
     # (Bounding the total shift to half a period of zero instead, which would shorten some
     # homotopies, made this stage fail on 2031-01-01: 78 iterations, not converged.)
+    if run.expired():
+        return finish(sol)
+    run.stage("continuation: the target's orbit, phase free")
     view = ShiftedTarget(problem, delta0, (-half, half))
     sol = record(view, warm.solve_from_solution(view, sol))
     if not sol.converged:
@@ -304,7 +312,10 @@ def solve(direct, problem):
     step = period / HOMOTOPY_STEPS_PER_PERIOD
     fit = view.fit
     while True:
+        if run.expired():
+            return finish(sol)
         nxt = math.copysign(max(abs(delta) - step, 0.0), delta)
+        run.stage(f"continuation: phase homotopy, {nxt * TU_DAYS:.0f} d from the rendezvous")
         target = problem if nxt == 0.0 else ShiftedTarget(problem, nxt, None, fit)
         trial = warm.solve_from_solution(target, sol)
         record(target, trial)

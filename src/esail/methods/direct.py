@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .. import budget
 from ..errors import InputError
 from ..solution import Solution
 from ..units import TU_DAYS, TU_S
@@ -97,6 +98,10 @@ class Direct:
     # ------------------------------------------------------------------ public
     def solve(self, problem) -> Solution:
         """Solve the problem from automatic guesses; return the best verified solution."""
+        with budget.solving():
+            return self._solve(problem)
+
+    def _solve(self, problem) -> Solution:
         sail = problem.sail
         if self.revs is None and self.segments is None:
             from . import continuation  # thrust-dominated far targets (docs/direct.md)
@@ -110,15 +115,19 @@ class Direct:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]
         tried = []
         sols = []
-        budget = self.max_iter
+        iter_cap = self.max_iter
+        run = budget.current()
         for i, cand in enumerate(cands):
+            if sols and run.expired():
+                break
+            run.stage(f"direct: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
             # Verification (a DOP853 re-integration) waits until a candidate could be kept.
-            sol = self.solve_from_shape(problem, cand, max_iter=budget, verify=False)
+            sol = self.solve_from_shape(problem, cand, max_iter=iter_cap, verify=False)
             if i == 0 and sol.converged:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
                 # needs many times the iterations of the natural one is a far worse optimum.
                 # (An iteration budget, not a time limit: results must not depend on the load.)
-                budget = min(self.max_iter, max(60, 2 * sol.iterations))
+                iter_cap = min(self.max_iter, max(60, 2 * sol.iterations))
             sols.append(sol)
         refined = []
         best = self._refine_best(problem, sols, refined)
@@ -140,7 +149,7 @@ class Direct:
                 break
             if sol.verification is None:
                 sol.verify()
-            if not sol.verified and self.segments is None:
+            if not sol.verified and self.segments is None and not budget.current().expired():
                 sol = self.refine(problem, sol)
                 tried.append(_summary(sol, revs=sol.info.get("revs"), refined=True))
             if sol.verified and (best is None or sol.tf < best.tf):
@@ -162,7 +171,10 @@ class Direct:
         from ..verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
 
         history = list(sol.info.get("mesh_refinements", []))
+        run = budget.current()
         for _ in range(self.refinements):
+            if run.expired():
+                break
             v = sol.verification or {}
             ratio = max(v.get("position_miss_km", math.inf) / POSITION_TOLERANCE_KM,
                         v.get("velocity_miss_m_s", math.inf) / VELOCITY_TOLERANCE_M_S)
@@ -171,6 +183,7 @@ class Direct:
             if n_new > MAX_SEGMENTS:
                 break
             history.append(_summary(sol))
+            run.stage(f"direct: mesh refinement to {n_new} segments")
             finer = replace(self, segments=n_new).solve_from_solution(problem, sol)
             if not finer.converged:
                 history.append(_summary(finer))
@@ -237,18 +250,19 @@ class Direct:
         monotone barrier, 30 with the adaptive one; 2030-12-21 from 2030-12-16, 400 without
         converging, then 18.
         """
-        budget = max_iter or self.max_iter
-        if stall_iter is None or stall_iter >= budget:
-            return self._solve_from_solution(problem, previous, budget)
+        iter_cap = max_iter or self.max_iter
+        if stall_iter is None or stall_iter >= iter_cap:
+            return self._solve_from_solution(problem, previous, iter_cap)
         own = {**BARRIER, **{k: v for k, v in self.ipopt_options.items()
                                        if k in ("mu_strategy", "mu_oracle", "mu_init")}}
         settings = [{}] + [b for b in RETRY_BARRIERS if not b.items() <= own.items()]
         best, spent, tried = None, 0, []
+        run = budget.current()
         for barrier in settings:
-            if spent >= budget:
+            if spent >= iter_cap or (best is not None and run.expired()):
                 break
             method = replace(self, ipopt_options={**self.ipopt_options, **barrier}) if barrier else self
-            sol = method._solve_from_solution(problem, previous, min(stall_iter, budget - spent))
+            sol = method._solve_from_solution(problem, previous, min(stall_iter, iter_cap - spent))
             spent += max(sol.iterations, 0)
             tried.append({"barrier": barrier or "own", "iterations": sol.iterations,
                           "converged": sol.converged})
@@ -311,7 +325,7 @@ class Direct:
             **{f"ipopt.{k}": v for k, v in BARRIER.items()},
         }
         opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
-        solver, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted, self.graph)
+        solver, monitor, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted, self.graph)
         u0 = u_guess if nlp_controls else lift(problem, u_guess, self.lifted)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u0.T.ravel(order="F"), [c_guess]])
         free_departure = problem.depart_offset_bounds is not None
@@ -320,7 +334,8 @@ class Direct:
         start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         build_s = time.perf_counter() - t_build
         t_solve = time.perf_counter()
-        res = solver(x0=w0, p=nlp["p"], lbx=nlp["lbx"], ubx=nlp["ubx"], lbg=nlp["lbg"], ubg=nlp["ubg"], **start)
+        res = budget.call_solver(solver, monitor, nlp, x0=w0, p=nlp["p"], lbx=nlp["lbx"], ubx=nlp["ubx"],
+                                 lbg=nlp["lbg"], ubg=nlp["ubg"], **start)
         solve_s = time.perf_counter() - t_solve
         stats = solver.stats()
         w = np.asarray(res["x"]).ravel()
@@ -631,7 +646,8 @@ _SOLVERS_LOCK = threading.Lock()
 
 
 def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, graph: str = "sx"):
-    """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, and its bounds.
+    """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, its iteration
+    monitor (:func:`esail.budget.iteration_monitor`) and its bounds.
 
     Building one (CasADi derives the exact Hessian's expressions) costs about as much as
     solving Earth -> Mars, so instances are kept, least recently used first out, and reused
@@ -645,15 +661,16 @@ def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, g
     key = (_nlp_key(problem, fit_key, n_seg, degree, lifted, graph), tuple(sorted((k, repr(v)) for k, v in opts.items())),
            threading.get_ident())
     with _SOLVERS_LOCK:
-        solver = _SOLVERS.pop(key, None)
-    if solver is None:
-        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)
-        solver = ca.nlpsol("direct", "ipopt", nlp["nlp"], opts)
+        entry = _SOLVERS.pop(key, None)
+    if entry is None:
+        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)["nlp"]
+        monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
+        entry = (ca.nlpsol("direct", "ipopt", nlp, {**opts, "iteration_callback": monitor}), monitor)
     with _SOLVERS_LOCK:
         while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
             _SOLVERS.popitem(last=False)
-        _SOLVERS[key] = solver
-    return solver, _bounds(problem, n_seg, degree, lifted)
+        _SOLVERS[key] = entry
+    return (*entry, _bounds(problem, n_seg, degree, lifted))
 
 
 def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
@@ -666,7 +683,7 @@ def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
         rn = float(np.linalg.norm(X[k, :3]))
         a = sail.accel_rtn(U[k, 0], U[k, 1:], rn)
         kappa[k], pitch[k], clock[k] = sail.controls_from_accel(a, rn)
-    status = str(stats.get("return_status", "unknown"))
+    status = budget.stopped_status(str(stats.get("return_status", "unknown")))
     return Solution(
         problem=problem,
         method=method.to_dict(),

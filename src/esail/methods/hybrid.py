@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import budget
 from ..solution import Solution
 from ..units import TU_DAYS
 from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
@@ -100,9 +101,14 @@ class Hybrid:
                 "fallback": self.fallback, "rival_margin": self.rival_margin}
 
     def solve(self, problem) -> Solution:
+        with budget.solving():
+            return self._solve(problem)
+
+    def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
         from . import continuation
 
+        run = budget.current()
         if self.revs is None and self.direct.segments is None and continuation.applies(problem):
             # A thrust-dominated far target: no Bezier shape is a usable warm start there
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
@@ -129,14 +135,19 @@ class Hybrid:
                             "iterations": r.iterations,
                             "check_points": r.feasibility["check_points"]} for r in results],
         }
+        run.stage(f"hybrid: direct stage from the Bezier shape ({best.revs} revolutions)")
         sol = self._from_shape(problem, best)
         rivals = _rivals(results, best, self.rival_margin)
         stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
         for rival in rivals:
+            if run.expired():
+                break
+            run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
             other = self._from_shape(problem, rival)
             if _better(other, sol):
                 sol = other
-        if not (sol.verified and sol.converged) and self.fallback:
+        if not (sol.verified and sol.converged) and self.fallback and not run.expired():
+            run.stage("hybrid: fallback, the direct method's own guesses")
             cold = self._cold_direct().solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
             cold.info["warm_attempt"] = {"converged": sol.converged, "verified": sol.verified,

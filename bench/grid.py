@@ -1,0 +1,252 @@
+"""Benchmark: the user's path over a broad grid of problems (issue 12's robustness grid).
+
+Every case runs as a user runs it: a fresh ``esail transfer ... --json --no-plots`` process
+with the default method (the hybrid) and the default time budget, so wall times include
+imports and a hung or crashing case cannot take the benchmark with it. Results land in a
+SQLite file as each case finishes (re-running resumes; ``--fresh`` starts over).
+
+The grid:
+
+* rendezvous from Earth to Mercury, Venus, Mars, Jupiter, Saturn and every catalog asteroid,
+  departures every ``--step-months`` over 2028-2034; at each (target, date) the sail is one
+  of 12 variants (a_c 0.5, 1, 2 mm/s^2 x throttle free/on x E-sail/photon sail) in a rotating
+  (Latin-square) design, so every variant meets every target and every year;
+* point-to-point orbit problems (canonical states): circular to eccentric, inclination
+  changes, multi-revolution spirals outward and inward, and hyperbolic and degenerate inputs
+  that must be refused (exit 2) or solved.
+
+Each case is classed: ``verified`` (exit 0), ``refused`` (exit 2: the tool said why),
+``gave-up`` (exit 1 after the time budget), ``not-converged`` (exit 1), ``unverified``
+(exit 3), ``crash`` (any other exit, or a traceback), ``timeout`` (the process outlived the
+budget by more than a minute and was killed). A case expected to be refused (``expect``) that
+is refused counts as correct. Printed: counts per class, the verified fraction of the cases
+that are not refused, every failure with its class and message, p50/p95/max wall time.
+
+    .venv/bin/python bench/grid.py [--workers 2] [--step-months 6] [--limit N]
+                                   [--store bench/out/grid.sqlite] [--fresh] [--only SUBSTR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sqlite3
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ESAIL = [sys.executable, "-m", "esail"]
+PLANETS = ["mercury", "venus", "mars", "jupiter", "saturn"]
+VARIANTS = [(ac, throttle, kind) for kind in ("esail", "photon") for throttle in ("free", "on")
+            for ac in (0.5, 1.0, 2.0)]
+
+
+def asteroids() -> list[str]:
+    out = subprocess.run([*ESAIL, "bodies", "--json"], capture_output=True, text=True, check=True)
+    return [row["name"].lower() for row in json.loads(out.stdout) if row["kind"] == "asteroid"]
+
+
+def dates(step_months: int) -> list[str]:
+    out = []
+    for year in range(2028, 2035):
+        for month in range(1, 13, step_months):
+            out.append(f"{year}-{month:02d}-01")
+    return out
+
+
+def rendezvous_cases(step_months: int) -> list[dict]:
+    cases = []
+    targets = PLANETS + asteroids()
+    for i, target in enumerate(targets):
+        for j, date in enumerate(dates(step_months)):
+            ac, throttle, kind = VARIANTS[(i * 5 + j) % len(VARIANTS)]
+            name = f"earth>{target} {date} {kind} ac={ac:g} throttle={throttle}"
+            args = ["transfer", "earth", target, "--depart", date, "--ac", f"{ac:g}",
+                    "--throttle", throttle]
+            if kind != "esail":
+                args += ["--kind", kind]
+            cases.append({"name": name, "args": args, "expect": "solve"})
+    return cases
+
+
+def _circular(r: float, inc_deg: float = 0.0, phase_deg: float = 0.0):
+    i, p = math.radians(inc_deg), math.radians(phase_deg)
+    pos = [r * math.cos(p), r * math.sin(p) * math.cos(i), r * math.sin(p) * math.sin(i)]
+    v = r ** -0.5
+    vel = [-v * math.sin(p), v * math.cos(p) * math.cos(i), v * math.cos(p) * math.sin(i)]
+    return pos, vel
+
+
+def _elliptic(a: float, e: float, nu_deg: float, inc_deg: float = 0.0):
+    """Canonical state (mu = 1) on an orbit of semi-major axis a (AU), eccentricity e, true
+    anomaly nu, inclination about the x axis, periapsis on +x."""
+    nu, i = math.radians(nu_deg), math.radians(inc_deg)
+    p = a * (1 - e * e)
+    r = p / (1 + e * math.cos(nu))
+    x, y = r * math.cos(nu), r * math.sin(nu)
+    vx, vy = -math.sqrt(1 / p) * math.sin(nu), math.sqrt(1 / p) * (e + math.cos(nu))
+    rot = lambda u, w: [u, w * math.cos(i), w * math.sin(i)]  # noqa: E731
+    return rot(x, y), rot(vx, vy)
+
+
+def point_cases() -> list[dict]:
+    """Orbit problems in canonical units (AU, AU/TU, ECLIPJ2000)."""
+    specs = []
+    r0, v0 = _circular(1.0)
+    for name, (rf, vf) in {
+        "circular 1 AU -> e 0.1 a 1.2": _elliptic(1.2, 0.1, 200.0),
+        "circular 1 AU -> e 0.3 a 1.5": _elliptic(1.5, 0.3, 120.0),
+        "circular 1 AU -> inclined 5 deg": _circular(1.0, 5.0, 180.0),
+        "circular 1 AU -> inclined 15 deg a 1.3": _circular(1.3, 15.0, 90.0),
+        "spiral out 1 -> 2 AU (multi-rev)": _circular(2.0, 0.0, 30.0),
+        "spiral in 1 -> 0.5 AU (multi-rev)": _circular(0.5, 0.0, 300.0),
+        "spiral in 1 -> 0.3 AU": _circular(0.3, 2.0, 45.0),
+    }.items():
+        for ac, throttle, kind in ((1.0, "free", "esail"), (0.5, "on", "esail"), (1.0, "on", "photon")):
+            specs.append((f"{name} {kind} ac={ac:g} throttle={throttle}", r0, v0, rf, vf,
+                          {"ac_mm_s2": ac, "throttle": throttle, "sail": kind}, "solve"))
+    # Inputs that have no answer to give, or none worth giving: each must be refused (exit 2)
+    # with a reason, or (hyperbolic but feasible) solved.
+    rf, vf = _circular(1.5, 0.0, 150.0)
+    specs += [
+        ("degenerate rf == r0, vf == v0", r0, v0, r0, v0, {}, "refuse"),
+        ("hyperbolic v0 (2x escape)", r0, [0.0, 2.0 * math.sqrt(2.0), 0.0], rf, vf, {}, "either"),
+        ("hyperbolic vf (2x escape)", r0, v0, rf, [0.0, -2.0 * math.sqrt(2.0 / 1.5), 0.0], {}, "either"),
+        ("mildly hyperbolic v0 (1.05x escape)", r0, [0.0, 1.05 * math.sqrt(2.0), 0.0], rf, vf, {}, "either"),
+        ("radial plunge vf (through the Sun)", r0, v0, [1.5, 0.0, 0.0], [-3.0, 0.0, 0.0], {}, "either"),
+    ]
+    cases = []
+    for name, r0_, v0_, rf_, vf_, sail, expect in specs:
+        problem = {"kind": "point_to_point", "name": name, "r0": r0_, "v0": v0_, "rf": rf_, "vf": vf_,
+                   "max_days": 3000, **sail}
+        cases.append({"name": "p2p " + name, "problem": problem, "expect": expect})
+    return cases
+
+
+def classify(rc: int, stdout: str, stderr: str) -> tuple[str, str]:
+    last = (stderr.strip().splitlines() or [""])[-1]
+    if "Traceback (most recent call last)" in stderr:
+        return "crash", last
+    if rc == 0:
+        return "verified", ""
+    if rc == 2:
+        return "refused", last
+    if rc == 1:
+        return ("gave-up" if "gave up" in stderr else "not-converged"), last
+    if rc == 3:
+        return "unverified", last
+    return "crash", f"exit {rc}: {last}"
+
+
+def run_case(case: dict, max_time: float, workdir: str) -> dict:
+    args = list(case.get("args", []))
+    if "problem" in case:
+        path = Path(workdir) / (str(abs(hash(case["name"]))) + ".json")
+        path.write_text(json.dumps(case["problem"]))
+        args = ["transfer", "--problem", str(path)]
+    cmd = [*ESAIL, *args, "--json", "--no-plots", "--max-time", f"{max_time:g}", "--quiet"]
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=max_time + 60,
+                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        wall = time.perf_counter() - t0
+        cls, message = classify(proc.returncode, proc.stdout, proc.stderr)
+        tf = None
+        try:
+            tf = json.loads(proc.stdout).get("tf_days")
+        except (json.JSONDecodeError, AttributeError):
+            pass
+    except subprocess.TimeoutExpired:
+        wall, cls, message, tf = time.perf_counter() - t0, "timeout", f"killed after {max_time + 60:g} s", None
+    expect = case["expect"]
+    correct = (cls == "verified" and expect in ("solve", "either")) or (cls == "refused" and expect in ("refuse", "either"))
+    return {"name": case["name"], "class": cls, "message": message[:300], "wall_s": wall,
+            "tf_days": tf, "expect": expect, "correct": int(correct), "command": " ".join(cmd[2:])}
+
+
+def open_store(path: Path, fresh: bool) -> sqlite3.Connection:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fresh and path.exists():
+        path.unlink()
+    db = sqlite3.connect(path, check_same_thread=False)
+    db.execute("CREATE TABLE IF NOT EXISTS results (name TEXT PRIMARY KEY, class TEXT, message TEXT, "
+               "wall_s REAL, tf_days REAL, expect TEXT, correct INTEGER, command TEXT)")
+    return db
+
+
+def report(rows: list[dict]) -> None:
+    counts = {}
+    for r in rows:
+        counts[r["class"]] = counts.get(r["class"], 0) + 1
+    print(f"\n{len(rows)} cases: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    should_solve = [r for r in rows if r["expect"] == "solve" and r["class"] != "refused"]
+    refused = [r for r in rows if r["expect"] == "solve" and r["class"] == "refused"]
+    ok = sum(r["class"] == "verified" for r in should_solve)
+    if should_solve:
+        print(f"verified: {ok} of {len(should_solve)} posed cases ({100.0 * ok / len(should_solve):.1f} %); "
+              f"{len(refused)} refused as unsolvable with a reason")
+    special = [r for r in rows if r["expect"] != "solve"]
+    if special:
+        print(f"expected refusals / either: {sum(r['correct'] for r in special)} of {len(special)} handled")
+    walls = sorted(r["wall_s"] for r in rows)
+    if walls:
+        p = lambda q: walls[min(len(walls) - 1, int(math.ceil(q * len(walls))) - 1)]  # noqa: E731
+        print(f"wall time per case (s): p50 {statistics.median(walls):.1f}, p95 {p(0.95):.1f}, max {walls[-1]:.1f}")
+    bad = [r for r in rows if not r["correct"]]
+    if bad:
+        print("\nnot verified / not as expected:")
+        for r in sorted(bad, key=lambda r: (r["class"], r["name"])):
+            print(f"  {r['class']:<13} {r['wall_s']:6.1f} s  {r['name']}: {r['message']}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--step-months", type=int, default=6)
+    ap.add_argument("--max-time", type=float, default=120.0, help="each case's --max-time, s")
+    ap.add_argument("--limit", type=int, default=None, help="run only the first N cases (after --only)")
+    ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    ap.add_argument("--store", default=str(HERE / "out" / "grid.sqlite"))
+    ap.add_argument("--fresh", action="store_true", help="forget stored results")
+    ap.add_argument("--report", action="store_true", help="print the stored results only")
+    args = ap.parse_args()
+
+    cases = rendezvous_cases(args.step_months) + point_cases()
+    if args.only:
+        cases = [c for c in cases if args.only in c["name"]]
+    if args.limit:
+        cases = cases[: args.limit]
+    db = open_store(Path(args.store), args.fresh)
+    done = {row[0] for row in db.execute("SELECT name FROM results")}
+    names = {c["name"] for c in cases}
+    todo = [c for c in cases if c["name"] not in done]
+    print(f"{len(cases)} cases, {len(cases) - len(todo)} stored, {len(todo)} to run on {args.workers} workers "
+          f"(load {os.getloadavg()[0]:.2f})", flush=True)
+    t0 = time.perf_counter()
+    if not args.report and todo:
+        with tempfile.TemporaryDirectory() as workdir, ThreadPoolExecutor(args.workers) as pool:
+            futures = [pool.submit(run_case, c, args.max_time, workdir) for c in todo]
+            for n, fut in enumerate(as_completed(futures), 1):
+                r = fut.result()
+                db.execute("INSERT OR REPLACE INTO results VALUES (?,?,?,?,?,?,?,?)",
+                           tuple(r[k] for k in ("name", "class", "message", "wall_s", "tf_days", "expect",
+                                                "correct", "command")))
+                db.commit()
+                elapsed = time.perf_counter() - t0
+                eta = elapsed / n * (len(todo) - n)
+                print(f"[{n}/{len(todo)} {elapsed:5.0f} s, ETA {eta:5.0f} s] {r['class']:<13} {r['wall_s']:6.1f} s  "
+                      f"{r['name']}" + (f": {r['message'][:120]}" if r["class"] != "verified" else ""), flush=True)
+    cols = ("name", "class", "message", "wall_s", "tf_days", "expect", "correct", "command")
+    rows = [dict(zip(cols, row)) for row in db.execute(f"SELECT {', '.join(cols)} FROM results")]
+    report([r for r in rows if r["name"] in names])
+
+
+if __name__ == "__main__":
+    main()

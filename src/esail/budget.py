@@ -1,0 +1,267 @@
+"""A solve's budget and its progress: the wall-time limit, Ctrl-C, and what it is doing now.
+
+Every method reads the one :class:`Run` that :func:`solving` opens around a user's solve
+(``esail.solve`` and ``esail transfer`` open it; a method called directly opens its own):
+
+* ``max_time_s``: wall-time budget of the whole solve. IPOPT is stopped at its next iteration
+  once it is spent (the :class:`IterationMonitor` every NLP solver carries), and the methods
+  start no further stage; the solve then returns the best result it has, which the caller
+  ranks like any other (a verified trajectory, or a failure that says it gave up).
+* Ctrl-C: CasADi turns a SIGINT inside IPOPT into a failed solve ("User_Requested_Stop") and
+  carries on, so the handler installed here records the interrupt and :meth:`Run.check`
+  (called after every NLP solve) raises ``KeyboardInterrupt``: the solve stops at once and
+  nothing is returned or written.
+* Progress: ``progress`` receives events (dicts) naming the stage, the IPOPT iteration and
+  the constraint violation (canonical units); :class:`ProgressPrinter` writes them to stderr.
+
+Nothing here is imported by the NLP code paths at import time except this module (standard
+library only); CasADi is imported when the first monitor is built.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import math
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+DEFAULT_MAX_TIME_S = 120.0
+"""Default wall-time budget of ``esail transfer`` (``--max-time``): every case of the broad grid
+(bench/grid.py) that can be solved is solved well inside it on a 2-core machine."""
+
+
+@dataclass
+class Run:
+    """One solve's budget and progress sink (see the module docstring)."""
+
+    max_time_s: float | None = None
+    progress: object = None
+    started: float = field(default_factory=time.monotonic)
+    interrupted: bool = False
+    exhausted: bool = False
+    stage_name: str = ""
+
+    def elapsed_s(self) -> float:
+        return time.monotonic() - self.started
+
+    def expired(self) -> bool:
+        """Whether the time budget is spent (then remembered in ``exhausted``)."""
+        if not self.exhausted and self.max_time_s is not None and self.elapsed_s() >= self.max_time_s:
+            self.exhausted = True
+        return self.exhausted
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed since the solve began."""
+        if self.interrupted:
+            raise KeyboardInterrupt
+
+    def stop_requested(self) -> bool:
+        return self.interrupted or self.expired()
+
+    def stage(self, name: str, **details) -> None:
+        """Name what the solve does next (a method's stage, candidate or refinement)."""
+        self.check()
+        self.stage_name = name
+        self.report(event="stage", stage=name, **details)
+
+    def report(self, **event) -> None:
+        if self.progress is not None:
+            self.progress({"elapsed_s": self.elapsed_s(), "stage": self.stage_name, **event})
+
+    def gave_up_status(self) -> str:
+        return (f"gave up after {self.elapsed_s():.1f} s: the time budget (--max-time, max_time_s) "
+                f"of {self.max_time_s:g} s is spent")
+
+
+_UNLIMITED = Run()
+_CURRENT: contextvars.ContextVar[Run | None] = contextvars.ContextVar("esail_run", default=None)
+
+
+def current() -> Run:
+    """The solve in progress in this context, or an unlimited one that reports nowhere."""
+    run = _CURRENT.get()
+    return run if run is not None else _UNLIMITED
+
+
+def active() -> bool:
+    return _CURRENT.get() is not None
+
+
+@contextlib.contextmanager
+def solving(max_time_s: float | None = None, progress=None):
+    """Open the budget of one solve; nested calls join the outermost one.
+
+    ``max_time_s``: None for no limit. ``progress``: a callable taking event dicts, or None.
+    In the main thread, SIGINT is recorded for :meth:`Run.check` while the solve runs.
+    """
+    outer = _CURRENT.get()
+    if outer is not None:
+        yield outer
+        return
+    if max_time_s is not None and not (isinstance(max_time_s, (int, float)) and not isinstance(max_time_s, bool)
+                                       and math.isfinite(max_time_s) and max_time_s > 0):
+        from .errors import InputError
+
+        raise InputError(f"max_time_s (--max-time) = {max_time_s!r}: give a positive number of seconds.")
+    run = Run(max_time_s=None if max_time_s is None else float(max_time_s), progress=progress)
+    token = _CURRENT.set(run)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        def on_sigint(signum, frame):
+            run.interrupted = True
+            raise KeyboardInterrupt
+
+        previous = signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield run
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+        _CURRENT.reset(token)
+
+
+def call_solver(solver, monitor, bounds: dict, **args):
+    """Run one IPOPT solve under the current budget; raise ``KeyboardInterrupt`` if Ctrl-C
+    stopped it. ``bounds``: the call's lbg/ubg (for the progress report's violation)."""
+    run = current()
+    run.check()
+    if monitor is not None:
+        monitor.start(run, bounds.get("lbg"), bounds.get("ubg"))
+    try:
+        res = solver(**args)
+    except RuntimeError:
+        if run.interrupted:
+            raise KeyboardInterrupt from None
+        raise
+    finally:
+        if monitor is not None:
+            monitor.stop()
+    run.check()
+    return res
+
+
+def stopped_status(status: str) -> str:
+    """IPOPT's status, or why the budget stopped it."""
+    run = current()
+    if status == "User_Requested_Stop" and run.exhausted:
+        return run.gave_up_status()
+    return status
+
+
+class ProgressPrinter:
+    """Progress on a stream (stderr): one rewritten line on a terminal, plain lines otherwise
+    (each stage, and an iteration line at most every ``every_s`` seconds)."""
+
+    def __init__(self, stream=None, every_s: float = 2.0):
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every_s = every_s if not self.tty else 0.1
+        self._last = -math.inf
+        self._width = 0
+
+    def __call__(self, event: dict) -> None:
+        text = self.format(event)
+        if event.get("event") == "iteration":
+            if event["elapsed_s"] - self._last < self.every_s:
+                return
+        self._last = event["elapsed_s"]
+        if self.tty:
+            line = text[:max(20, _columns() - 1)]
+            self.stream.write("\r" + line + " " * max(0, self._width - len(line)))
+            self._width = len(line)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty and self._width:
+            self.stream.write("\r" + " " * self._width + "\r")
+            self.stream.flush()
+            self._width = 0
+
+    @staticmethod
+    def format(event: dict) -> str:
+        head = f"[{event['elapsed_s']:6.1f} s] {event.get('stage') or 'solve'}"
+        if event.get("event") == "iteration":
+            return f"{head}: iteration {event['iteration']}, infeasibility {event['inf_pr']:.1e}"
+        extra = ", ".join(f"{k} {v}" for k, v in event.items() if k not in ("elapsed_s", "stage", "event"))
+        return head + (f" ({extra})" if extra else "")
+
+
+def _columns() -> int:
+    import shutil
+
+    return shutil.get_terminal_size((80, 24)).columns
+
+
+_MONITOR_CLASS = None
+
+
+def iteration_monitor(nx: int, ng: int, np_: int):
+    """An IPOPT iteration callback for an NLP of these sizes (see :class:`Run`)."""
+    global _MONITOR_CLASS
+    if _MONITOR_CLASS is None:
+        _MONITOR_CLASS = _monitor_class()
+    return _MONITOR_CLASS(nx, ng, np_)
+
+
+def _monitor_class():
+    import casadi as ca
+    import numpy as np
+
+    class IterationMonitor(ca.Callback):
+        """Called by IPOPT after every iteration: stops the solve when the budget is spent or
+        Ctrl-C was pressed, and reports the iteration and the constraint violation."""
+
+        def __init__(self, nx, ng, np_):
+            ca.Callback.__init__(self)
+            self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "p": np_, "lam_p": np_, "f": 1}
+            self._run, self._lbg, self._ubg, self._k = None, None, None, 0
+            self.construct("iteration_monitor", {})
+
+        def start(self, run, lbg, ubg):
+            self._run, self._k = run, -1  # IPOPT reports its starting point as iteration 0
+            self._lbg = None if lbg is None else np.asarray(lbg, dtype=float).ravel()
+            self._ubg = None if ubg is None else np.asarray(ubg, dtype=float).ravel()
+
+        def stop(self):
+            self._run = None
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "stop"
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+        def eval(self, arg):
+            run = self._run
+            if run is None:
+                return [0]
+            self._k += 1
+            if run.stop_requested():
+                return [1]
+            if run.progress is not None:
+                inf = math.nan
+                if self._lbg is not None and self._lbg.size:
+                    g = np.asarray(arg[2]).ravel()
+                    inf = float(np.max(np.maximum(self._lbg - g, g - self._ubg), initial=0.0))
+                run.report(event="iteration", iteration=self._k, inf_pr=inf)
+            return [0]
+
+    return IterationMonitor
+
+
+__all__ = ["DEFAULT_MAX_TIME_S", "ProgressPrinter", "Run", "current", "solving"]

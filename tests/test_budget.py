@@ -1,0 +1,86 @@
+"""The solve budget: a wall-time limit, Ctrl-C and progress reports (esail.budget)."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+import esail
+from esail import budget
+
+
+@pytest.fixture(scope="module")
+def mars():
+    return esail.Rendezvous("mars", depart="2029-02-01", sail=esail.ESail(ac_mm_s2=1.0))
+
+
+def test_progress_names_stages_and_iterations(mars):
+    events = []
+    sol = esail.solve(mars, esail.Direct(candidates=1), progress=events.append)
+    assert sol.verified and sol.converged
+    stages = [e["stage"] for e in events if e.get("event") == "stage"]
+    assert stages and stages[0].startswith("direct: guess 1")
+    its = [e for e in events if e.get("event") == "iteration"]
+    # One event per IPOPT iteration, the starting point as iteration 0, with the violation.
+    assert [e["iteration"] for e in its] == list(range(sol.iterations + 1))
+    assert all(e["inf_pr"] >= 0 for e in its)
+    assert its[-1]["inf_pr"] < 1e-9  # converged: constraints met (canonical units)
+
+
+def test_spent_budget_gives_up_with_a_reason(mars):
+    # A budget spent before the first iteration: every stage stops at once.
+    sol = esail.solve(mars, esail.Hybrid(), max_time_s=1e-6)
+    assert not sol.converged
+    assert sol.solver_status.startswith("gave up after")
+    assert "--max-time" in sol.solver_status
+    assert sol.iterations <= 1
+
+
+def test_ctrl_c_inside_ipopt_raises_instead_of_carrying_on(mars):
+    """CasADi turns SIGINT into a failed IPOPT solve; the hybrid used to carry on to its
+    fallback and return another answer. Now the solve raises KeyboardInterrupt."""
+    sent = []
+
+    def press_ctrl_c(event):
+        if event.get("event") == "iteration" and event["iteration"] == 3 and not sent:
+            sent.append(event["stage"])
+            os.kill(os.getpid(), signal.SIGINT)
+
+    stages = []
+    with pytest.raises(KeyboardInterrupt):
+        esail.solve(mars, esail.Hybrid(), progress=lambda e: (stages.append(e["stage"]), press_ctrl_c(e)))
+    assert sent and sent[0].startswith("bezier")
+    assert not any(s.startswith("hybrid") for s in stages)  # no later stage ran
+    # The handler is restored and no solve is left open.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert not budget.active()
+
+
+def test_budget_rejects_nonsense():
+    for bad in (0, -1.0, float("nan"), float("inf"), True, "10"):
+        with pytest.raises(esail.InputError, match="max-time"):
+            with budget.solving(max_time_s=bad):
+                pass
+
+
+def test_nested_solves_share_the_outer_budget():
+    with budget.solving(max_time_s=50.0) as outer:
+        with budget.solving(max_time_s=1.0) as inner:
+            assert inner is outer
+            assert inner.max_time_s == 50.0
+
+
+def test_progress_printer_plain_lines(capsys):
+    import io
+
+    stream = io.StringIO()
+    printer = budget.ProgressPrinter(stream=stream, every_s=1.0)
+    printer({"elapsed_s": 0.0, "stage": "direct: guess 1 of 3", "event": "stage"})
+    printer({"elapsed_s": 0.1, "stage": "direct: guess 1 of 3", "event": "iteration", "iteration": 1, "inf_pr": 0.5})
+    printer({"elapsed_s": 1.5, "stage": "direct: guess 1 of 3", "event": "iteration", "iteration": 9, "inf_pr": 1e-3})
+    lines = stream.getvalue().splitlines()
+    # Not a terminal: plain lines, iterations thinned to one a second.
+    assert lines == ["[   0.0 s] direct: guess 1 of 3",
+                     "[   1.5 s] direct: guess 1 of 3: iteration 9, infeasibility 1.0e-03"]
