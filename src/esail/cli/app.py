@@ -11,13 +11,19 @@ from typing import Optional, Tuple
 import typer
 
 from .. import __version__
-from .common import FRAME_NOTE, console, handle_errors, print_json
+from ..methods import DEFAULT_METHOD  # esail.methods imports NumPy only (casadi stays lazy)
+from .common import (
+    EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console, escape,
+    handle_errors, print_json
+)
 from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
 
 app = typer.Typer(
     name="esail",
     help="Minimum-time interplanetary trajectories for Electric Solar Wind Sails. "
-    f"States are {FRAME_NOTE}; units are days, km, km/s, mm/s^2 and degrees.",
+    f"States are {FRAME_NOTE}; units are days, km, km/s, mm/s^2 and degrees.\n\n"
+    f"{EXIT_CODES_HELP} Under --json an error is also a JSON object on stdout: "
+    '{"error": {"code", "kind", "message"}}.',
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
@@ -34,6 +40,9 @@ def _version(value: bool):
 def _root(
     version: Optional[bool] = typer.Option(
         None, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+    debug: bool = typer.Option(
+        False, "--debug", help="On an error, print the traceback too (also: ESAIL_DEBUG=1)."
     ),
 ):
     """esail: E-sail mission design."""
@@ -55,7 +64,7 @@ def bodies(json_out: bool = typer.Option(False, "--json", help="Machine-readable
     for col in ("name", "number", "kind", "source", "epoch"):
         table.add_column(col)
     for row in rows:
-        table.add_row(*(str(row.get(c) if row.get(c) is not None else "") for c in
+        table.add_row(*(escape(row.get(c) if row.get(c) is not None else "") for c in
                         ("name", "number", "kind", "source", "epoch")))
     console().print(table)
 
@@ -101,7 +110,7 @@ def state(
         print_json(out)
         return
     c = console()
-    c.print(f"[bold]{eph.name}[/] at {out['epoch_tdb']} TDB  ({eph.source})")
+    c.print(f"[bold]{escape(eph.name)}[/] at {out['epoch_tdb']} TDB  ({escape(eph.source)})")
     c.print(f"  frame     ECLIPJ2000, Sun-centred")
     c.print("  position  " + "  ".join(f"{x:>17,.3f}" for x in r_km) + "  km")
     c.print("  velocity  " + "  ".join(f"{x:>17.6f}" for x in v_km_s) + "  km/s")
@@ -141,18 +150,13 @@ def sail(
         print_json(out)
         return
     c = console()
-    c.print(f"[bold]{model.describe()}[/] at r = {r:g} AU")
+    c.print(f"[bold]{escape(model.describe())}[/] at r = {r:g} AU")
     c.print(f"  scale a_c r_E/r{'^2' if model.kind == 'photon' else ''}   {out['scale_mm_s2']:.6f} mm/s^2")
     c.print(f"  max radial          {out['max_radial_mm_s2']:.6f} mm/s^2 (pitch 0)")
     c.print(f"  max transverse      {out['max_transverse_mm_s2']:.6f} mm/s^2 "
             f"(pitch {out['pitch_of_max_transverse_deg']:.2f} deg)")
     c.print(f"  cone half-angle     {out['cone_half_angle_deg']:.2f} deg "
             f"(reached at pitch {out['pitch_at_cone_edge_deg']:.2f} deg)")
-
-
-EXIT_NOT_CONVERGED = 1
-EXIT_BAD_INPUT = 2
-EXIT_NOT_VERIFIED = 3
 
 
 @app.command()
@@ -162,7 +166,7 @@ def transfer(
     target: Optional[str] = typer.Argument(None, help="Target body (e.g. mars, jupiter, didymos)."),
     depart: Optional[str] = typer.Option(None, "--depart", help="Departure epoch, YYYY-MM-DD (TDB; append ' UTC' for UTC) or JD."),
     ac: Ac = 1.0,
-    method: Optional[str] = typer.Option(None, "--method", help="Solution method: direct, bezier or hybrid (Bezier, then direct from its shape). Default: esail.methods.DEFAULT_METHOD."),
+    method: Optional[str] = typer.Option(None, "--method", help=f"Solution method: direct, bezier or hybrid (Bezier, then direct from its shape). Default: {DEFAULT_METHOD}."),
     degree: Optional[int] = typer.Option(None, "--degree", help="Bezier degree of each coordinate (bezier, hybrid; default 12)."),
     check_points: Optional[int] = typer.Option(None, "--check-points", help="Resolution m of the Bezier shape's feasibility check: S is measured on 10 m + 1 points and enforced at the worst of them (default 150)."),
     throttle: Throttle = "free",
@@ -183,11 +187,15 @@ def transfer(
 ):
     """Minimum-time rendezvous from DEPARTURE to TARGET, verified by independent integration.
 
-    Exit codes: 0 verified, 1 solver did not converge, 2 bad input, 3 converged but failed
-    verification.
+    Exit codes: 0 verified; 1 the solver did not converge or gave up;
+    2 bad input; 3 converged but failed verification; 4 internal error
+    ('esail --debug transfer ...' shows the traceback); 130 interrupted.
+
+    --json prints the solution.json document plus "verdict" and "files"
+    (docs/solution-schema.md), or {"error": {...}} when there is none.
     """
     from ..errors import InputError
-    from ..methods import DEFAULT_METHOD, make_method
+    from ..methods import make_method
     from ..problem import PointToPoint, Rendezvous
     from ..sail import make_sail
 
@@ -224,8 +232,7 @@ def transfer(
     paths = sol.write(out, plots=plots, report=report) if out is not None else {}
     if report and out is None:
         paths["report"] = sol.report("report.html")
-    summary = _summary(sol)
-    summary["files"] = paths
+    summary = _summary(sol, paths)
     if json_out:
         print_json(summary)
     else:
@@ -259,29 +266,64 @@ def _plot_options(out, report: bool, no_plots: bool) -> bool:
     return True
 
 
-def _summary(sol) -> dict:
+def _summary(sol, paths: dict) -> dict:
+    """What ``transfer --json`` prints: the solution.json document (``Solution.to_dict``) plus
+    "verdict" and "files", so that ``esail report`` reads it like a solution.json."""
     d = sol.to_dict()
-    return {k: d[k] for k in ("problem", "method", "converged", "solver_status", "iterations",
-                              "build_time_s", "solve_time_s", "tf_days", "tf_years",
-                              "departure_tdb", "arrival_tdb", "verification", "info")} | {
-        "verdict": sol.verdict()}
+    if not _has_epoch(sol.problem):
+        # A point-to-point problem has states but no epoch: to_dict's dates are J2000 + 0.
+        d["departure_tdb"] = d["arrival_tdb"] = None
+    return d | {"verdict": sol.verdict(), "files": paths}
+
+
+def _has_epoch(problem) -> bool:
+    return getattr(problem, "kind", None) != "point_to_point"
+
+
+def _fmt(value, spec: str, missing: str = "?") -> str:
+    """``value`` formatted, or ``missing`` when it is absent (None) or not a number."""
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        return missing
 
 
 def _method_line(sol) -> str:
-    name = sol.method["name"]
-    line = (f"{name}, {sol.info.get('segments')} segments, {sol.sweep_revolutions:.2f} revolutions "
-            f"flown (guess: {sol.info.get('revs')} whole)")
+    """One line: the method, its mesh, and which path it took (every method and path)."""
+    info = sol.info or {}
+    name = (sol.method or {}).get("name", "?")
+    line = (f"{name}, {_fmt(info.get('segments'), 'd')} segments, "
+            f"{sol.sweep_revolutions:.2f} revolutions flown (guess: {_fmt(info.get('revs'), 'd')} whole)")
     if name == "bezier":
-        f = sol.info.get("feasibility", {})
-        line += (f", degree {sol.method['degree']}, {sol.method['check_points']} check points; "
-                 f"worst excursion outside the attainable set {f.get('max_violation', float('nan')):.2e} "
-                 f"of a_c r_E/r on {f.get('dense_points')} points")
+        f = info.get("feasibility") or {}
+        line += (f", degree {sol.method.get('degree')}, {sol.method.get('check_points')} check points; "
+                 f"worst excursion outside the attainable set {_fmt(f.get('max_violation'), '.2e')} "
+                 f"of a_c r_E/r on {_fmt(f.get('dense_points'), 'd')} points")
+    stages = info.get("continuation")
+    if stages:
+        # The far-target path (esail.methods.continuation): no Bezier stage was run.
+        line += (f"; phase-free continuation, {len(stages)} stages, "
+                 f"{sum(st.get('iterations') or 0 for st in stages)} iterations")
+        if name == "hybrid":
+            line += " (no Bezier stage: a thrust-dominated far target)"
     elif name == "hybrid":
-        b = sol.info.get("bezier", {})
-        line += (f"; Bezier stage {b.get('tf_days', float('nan')):.2f} d "
-                 f"({'feasible' if b.get('feasible') else 'infeasible'}, {b.get('iterations')} iterations, "
-                 f"{b.get('wall_time_s', float('nan')):.2f} s), warm start: {sol.info.get('warm_start')}")
+        b = info.get("bezier") or {}
+        line += (f"; Bezier stage {_fmt(b.get('tf_days'), '.2f')} d "
+                 f"({'feasible' if b.get('feasible') else 'infeasible'}, {_fmt(b.get('iterations'), 'd')} iterations, "
+                 f"{_fmt(b.get('wall_time_s'), '.2f')} s), warm start: {info.get('warm_start') or '?'}")
     return line
+
+
+def _epoch_rows(sol) -> list[tuple[str, str]]:
+    """The departure/arrival rows: none for a point-to-point problem (it has no epoch)."""
+    if not _has_epoch(sol.problem):
+        return []
+    d = sol.to_dict()
+    rows = [("departure / arrival", f"{d['departure_tdb']} / {d['arrival_tdb']} TDB")]
+    window = d["problem"].get("depart_window_tdb")
+    if window:
+        rows.append(("departure window", f"free in {window[0]} .. {window[1]} TDB (optimised)"))
+    return rows
 
 
 def _print_summary(sol, paths) -> None:
@@ -289,24 +331,27 @@ def _print_summary(sol, paths) -> None:
 
     c = console()
     v = sol.verification or {}
-    table = Table(title=f"{sol.problem.label()}  ({sol.problem.sail.describe()})", show_header=False)
-    table.add_column("quantity", style="bold")
+    table = Table(title=escape(f"{sol.problem.label()}  ({sol.problem.sail.describe()})"), show_header=False)
+    table.add_column("quantity", style="bold", no_wrap=True)
     table.add_column("value")
-    table.add_row("flight time", f"{sol.tf_days:.2f} days ({sol.tf_days / 365.25:.3f} years)")
-    table.add_row("departure / arrival", f"{sol.to_dict()['departure_tdb']} / {sol.to_dict()['arrival_tdb']} TDB")
-    table.add_row("method", _method_line(sol))
-    table.add_row("solver", f"{sol.solver_status}, {sol.iterations} iterations")
-    table.add_row("time", f"build {sol.build_time_s:.2f} s, solve {sol.solve_time_s:.2f} s")
+    rows = [("flight time", f"{sol.tf_days:.2f} days ({sol.tf_days / 365.25:.3f} years)"),
+            *_epoch_rows(sol),
+            ("method", _method_line(sol)),
+            ("solver", f"{sol.solver_status}, {sol.iterations} iterations"),
+            ("time", f"build {sol.build_time_s:.2f} s, solve {sol.solve_time_s:.2f} s")]
     if v:
-        table.add_row("position miss", f"{v['position_miss_km']:.3f} km (tolerance {v['tolerances']['position_km']:g})")
-        table.add_row("velocity miss", f"{v['velocity_miss_m_s']:.5f} m/s (tolerance {v['tolerances']['velocity_m_s']:g})")
-        table.add_row("max segment defect", f"{v['max_segment_defect_km']:.3f} km")
-        table.add_row("max control violation", f"{v['max_control_violation']:.2e} of a_c r_E/r")
+        tol = v.get("tolerances") or {}
+        rows += [("position miss", f"{_fmt(v.get('position_miss_km'), '.3f')} km (tolerance {_fmt(tol.get('position_km'), 'g')})"),
+                 ("velocity miss", f"{_fmt(v.get('velocity_miss_m_s'), '.5f')} m/s (tolerance {_fmt(tol.get('velocity_m_s'), 'g')})"),
+                 ("max segment defect", f"{_fmt(v.get('max_segment_defect_km'), '.3f')} km"),
+                 ("max control violation", f"{_fmt(v.get('max_control_violation'), '.2e')} of a_c r_E/r")]
+    for key, value in rows:
+        table.add_row(key, escape(value))
     c.print(table)
     style = "green" if sol.verified else "red"
-    c.print(f"[{style}]{sol.verdict()}[/]")
+    c.print(f"[{style}]{escape(sol.verdict())}[/]")
     for name, path in paths.items():
-        c.print(f"  wrote {name}: {path}")
+        c.print(f"  wrote {escape(name)}: {escape(path)}")
 
 
 from .report import report as _report  # noqa: E402  (typer and the standard library only)

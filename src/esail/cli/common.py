@@ -1,15 +1,28 @@
-"""What every command shares: JSON output, one-line errors, the Rich console."""
+"""What every command shares: JSON output, one-line errors and exit codes, the Rich console."""
 
 from __future__ import annotations
 
 import functools
 import json
 import math
+import os
 import sys
 
 import typer
 
 FRAME_NOTE = "heliocentric ecliptic J2000 (SPICE ECLIPJ2000), epochs TDB"
+
+# The exit codes of every command (README.md, "Exit codes"; `esail --help`).
+EXIT_VERIFIED = 0
+EXIT_NOT_CONVERGED = 1
+EXIT_BAD_INPUT = 2
+EXIT_NOT_VERIFIED = 3
+EXIT_INTERNAL = 4
+EXIT_INTERRUPTED = 130
+
+EXIT_CODES_HELP = ("Exit codes: 0 verified (or done); 1 the solver did not converge or gave up; "
+                   "2 bad input; 3 converged but failed verification; 4 internal error "
+                   "(rerun with --debug for the traceback); 130 interrupted (Ctrl-C).")
 
 
 def console():
@@ -39,22 +52,88 @@ def print_json(data) -> None:
     sys.stdout.write(json.dumps(_clean(data), indent=2) + "\n")
 
 
-def fail(message: str, code: int = 2) -> None:
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     """Print a one-line reason on stderr and exit non-zero."""
-    sys.stderr.write(f"error: {message}\n")
+    sys.stderr.write(f"error: {_one_line(message)}\n")
     raise typer.Exit(code)
 
 
+def escape(text) -> str:
+    """``text`` safe to print through Rich: its square brackets are not markup. Every
+    user-supplied string (body names, paths, solver statuses) goes through this, or a name
+    like ``[/oops]`` raises MarkupError and ``[bold]Rock[/]`` prints as "Rock"."""
+    from rich.markup import escape as rich_escape
+
+    return rich_escape(str(text))
+
+
+def debug_enabled() -> bool:
+    """``esail --debug ...`` or ESAIL_DEBUG=1 (any value but "", "0", "false", "no")."""
+    import click
+
+    ctx = click.get_current_context(silent=True)
+    if ctx is not None and ctx.find_root().params.get("debug"):
+        return True
+    return os.environ.get("ESAIL_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+
+
 def handle_errors(func):
-    """Turn esail's own errors into a one-line reason and exit code 2."""
+    """Every command's exit path: one line on stderr (and, under ``--json``, a JSON error
+    object on stdout) and the exit code of its kind.
+
+    esail's own errors exit 2 (bad input; a ConvergenceError, e.g. Kepler's equation, exits
+    1); Ctrl-C exits 130; anything else is a bug, exit 4, with the traceback only under
+    ``--debug``. Typer's own exits and usage errors pass through unchanged.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from ..errors import EsailError
+        import click
 
+        from ..errors import ConvergenceError, EsailError
+
+        json_out = bool(kwargs.get("json_out"))
         try:
             return func(*args, **kwargs)
+        except (typer.Exit, typer.Abort, click.exceptions.Exit, click.ClickException, click.Abort):
+            raise  # typer 0.2x has its own Exit/Abort, not click's: both are deliberate exits
+        except ConvergenceError as exc:
+            _exit(EXIT_NOT_CONVERGED, "not_converged", str(exc), json_out)
         except EsailError as exc:
-            fail(str(exc))
+            _exit(EXIT_BAD_INPUT, "input", str(exc), json_out)
+        except KeyboardInterrupt:
+            _exit(EXIT_INTERRUPTED, "interrupted", "interrupted (Ctrl-C)", json_out, prefix="")
+        except Exception as exc:
+            message = (f"internal error in {_command_name(func)}: {type(exc).__name__}: {exc}"
+                       + ("" if debug_enabled() else " (run with --debug for the traceback)"))
+            _exit(EXIT_INTERNAL, "internal", message, json_out)
 
+    wrapper.esail_handles_errors = True  # tests check that every command is wrapped
     return wrapper
+
+
+def _exit(code: int, kind: str, message: str, json_out: bool, prefix: str = "error: ") -> None:
+    if debug_enabled():
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+    message = _one_line(message)
+    if json_out:
+        # stdout stays one JSON document a script can parse whatever happened.
+        print_json({"error": {"code": code, "kind": kind, "message": message}})
+    sys.stderr.write(f"{prefix}{message}\n")
+    raise typer.Exit(code)
+
+
+def _one_line(message: str) -> str:
+    return " ".join(str(message).split())
+
+
+def _command_name(func) -> str:
+    """The command as typed, without the program name ("transfer", "study degree")."""
+    import click
+
+    ctx = click.get_current_context(silent=True)
+    if ctx is None:
+        return func.__name__
+    return " ".join(ctx.command_path.split()[1:]) or ctx.command_path
