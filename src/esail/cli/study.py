@@ -104,22 +104,28 @@ def ac_command(
 def _print(result: dict) -> None:
     from rich.table import Table
 
-    from .common import console
+    from .common import console, escape
 
     fmt = (lambda x, f: "" if x is None else format(x, f))
-    table = Table(title=f"Flight time against a_c: {result['departure']} -> {result['target']}, "
-                        f"depart {result['depart_tdb'][:10]} ({result['sail']})")
-    for col in ("a_c", "tf (d)", "change", "per +0.1", "arrival", "status", "miss (km)"):
-        table.add_column(col, no_wrap=True, justify="left" if col in ("arrival", "status", "start") else "right")
-    table.caption = "a_c in mm/s^2; changes in days (per +0.1 mm/s^2 of a_c); dates TDB"
+    table = Table(title=escape(f"Flight time against a_c: {result['departure']} -> {result['target']}, "
+                               f"depart {result['depart_tdb'][:10]} ({result['sail']})"),
+                  caption="change: against the previous a_c; per +0.1: the change per +0.1 mm/s^2 of a_c; dates TDB")
+    # Headers may wrap onto two lines; dates and numbers are never cut.
+    for col in ("a_c (mm/s^2)", "tf (d)", "change (d)", "per +0.1 (d)"):
+        table.add_column(col, justify="right")
+    table.add_column("arrival", no_wrap=True, min_width=10)
+    table.add_column("status", min_width=9)
+    table.add_column("miss (km)", justify="right")
     for r in result["rows"]:
         table.add_row(f"{r['ac_mm_s2']:g}", fmt(r["tf_days"], ".1f"), fmt(r["delta_tf_days"], "+.1f"),
-                      fmt(r["delta_tf_per_0p1_days"], "+.1f"), (r["arrival_tdb"] or "")[:10], r["status"].replace("_", " "),
-                      fmt(r["position_miss_km"], ".2f"))
+                      fmt(r["delta_tf_per_0p1_days"], "+.1f"), (r["arrival_tdb"] or "")[:10],
+                      escape((r["status"] or "").replace("_", " ")), fmt(r["position_miss_km"], ".2f"))
     c = console()
     c.print(table)
     for k, v in result.get("files", {}).items():
-        c.print(f"  wrote {k}: {v}")
+        c.print(f"  wrote {escape(k)}: {escape(v)}")
+    if result.get("note"):
+        c.print(f"[yellow]note: {escape(result['note'])}[/]")
 
 
 @study_app.command("degree")
@@ -151,7 +157,7 @@ def degree(
     quiet = json_out or csv_out
     c = console()
     if not quiet:
-        c.print(f"[bold]{problem.label()}[/] ({problem.sail.describe()}), Bezier degrees {ns}")
+        c.print(f"[bold]{escape(problem.label())}[/] ({escape(problem.sail.describe())}), Bezier degrees {ns}")
     rows = degree_sweep(problem, ns, check_points=check_points, revs=revs,
                         progress=None if quiet else (lambda r: c.print(
                             f"  n = {r['degree']:3d}: {r['tf_days']:9.2f} d, "
@@ -169,18 +175,44 @@ def degree(
             writer.writerow(["" if r[k] is None else (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k])
                              for k in COLUMNS])
         return
+    _print_degree(problem.label(), rows)
+
+
+WIDE = 100
+"""Below this many terminal columns the degree table drops "iterations" and "solve (s)" (they
+are in --json and --csv): ten columns do not fit 80 without cutting the numbers."""
+
+
+def _print_degree(label: str, rows: list[dict]) -> None:
     from rich.table import Table
 
-    table = Table(title=f"Bezier degree sweep: {problem.label()}",
-                  caption="violation: worst excursion outside the attainable set, fraction of a_c r_E/r, "
-                          "on a grid 10x denser than the check points; misses: the shape's projected "
-                          "controls re-integrated (DOP853) on as many segments as check points")
-    for col in ("n", "tf [d]", "revs", "feasible", "violation", "iter", "solve [s]", "wall [s]",
-                "miss [km]", "miss [m/s]"):
-        table.add_column(col, justify="right")
+    from .common import escape
+
+    c = console()
+    wide = c.width >= WIDE
+    caption = ("excess: the worst excursion outside the attainable set, fraction of a_c r_E/r, "
+               "on a grid 10x denser than the check points; misses: the shape's projected "
+               "controls re-integrated (DOP853) on as many segments as check points")
+    if not wide:
+        caption += f"; iterations and solve time need {WIDE} columns (or --json, --csv)"
+    table = Table(title=escape(f"Bezier degree sweep: {label}"), caption=caption)
+    fmt = (lambda x, f: "" if x is None else format(x, f))
+    # (header, cell); every numeric header has its unit (counts have none). Headers wrap at
+    # their spaces; the numbers are never cut.
+    columns = [("degree", lambda r: str(r["degree"])),
+               ("tf (d)", lambda r: fmt(r["tf_days"], ".2f")),
+               ("revs", lambda r: str(r["revs"])),
+               ("feasible", lambda r: "yes" if r["feasible"] else "NO"),
+               ("excess (a_c r_E/r)", lambda r: fmt(r["max_violation"], ".1e")),
+               ("iterations", lambda r: str(r["iterations"])),
+               ("solve (s)", lambda r: fmt(r["solve_time_s"], ".2f")),
+               ("wall (s)", lambda r: fmt(r["wall_time_s"], ".2f")),
+               ("miss (km)", lambda r: fmt(r["position_miss_km"], ".0f")),
+               ("miss (m/s)", lambda r: fmt(r["velocity_miss_m_s"], ".3f"))]
+    if not wide:
+        columns = [col for col in columns if col[0] not in ("iterations", "solve (s)")]
+    for header, _ in columns:
+        table.add_column(header, justify="right")
     for r in rows:
-        table.add_row(str(r["degree"]), f"{r['tf_days']:.2f}", str(r["revs"]),
-                      "yes" if r["feasible"] else "NO", f"{r['max_violation']:.1e}",
-                      str(r["iterations"]), f"{r['solve_time_s']:.2f}", f"{r['wall_time_s']:.2f}",
-                      f"{r['position_miss_km']:.0f}", f"{r['velocity_miss_m_s']:.3f}")
+        table.add_row(*(cell(r) for _, cell in columns))
     c.print(table)

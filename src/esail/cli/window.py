@@ -107,33 +107,52 @@ def window(
         raise typer.Exit(1)
 
 
+WIDE = 100
+"""Below this many terminal columns the table drops its "start" column (the warm start of each
+date, in --json and window.csv): Rich would otherwise squeeze every column and cut the dates."""
+
+
 def _print(result: dict, tmpl, ac: float) -> None:
     from rich.table import Table
 
-    from .common import console
+    from .common import console, escape
 
     c = console()
     w = result["window"]
-    table = Table(title=f"Launch window {tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2 "
-                        f"({w['from_tdb'][:10]} .. {w['to_tdb'][:10]}, every {w['step_days']:g} d)")
-    for col in ("departure", "tf (d)", "arrival", "status", "miss (km)", "miss (m/s)", "start"):
-        table.add_column(col, justify="right" if col.endswith(")") and "TDB" not in col else "left")
+    wide = c.width >= WIDE
+    table = Table(title=escape(f"Launch window {tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2 "
+                               f"({w['from_tdb'][:10]} .. {w['to_tdb'][:10]}, every {w['step_days']:g} d)"),
+                  caption="dates TDB; * refined with the departure epoch free"
+                          + ("" if wide else f"; the warm-start column needs {WIDE} columns (or see --json)"),
+                  show_edge=wide)
+    # Dates and numbers never wrap or truncate; the status (words) may wrap.
+    table.add_column("departure", no_wrap=True, min_width=10)
+    table.add_column("tf (d)", justify="right", no_wrap=True)
+    table.add_column("arrival", no_wrap=True, min_width=10)
+    table.add_column("status", min_width=9)
+    table.add_column("miss (km)", justify="right", no_wrap=True)
+    table.add_column("miss (m/s)", justify="right", no_wrap=True)
+    if wide:
+        table.add_column("start")
     best = result["best"]
     rows = [(r, False) for r in result["grid"]] + [(r, True) for r in result["refined"] if r]
     rows.sort(key=lambda p: p[0]["departure_tdb"] or p[0]["depart_tdb"])
+    fmt = (lambda x, f: "" if x is None else format(x, f))
     for r, refined in rows:
         mark = best is not None and r["case_key"] == best["case_key"]
-        fmt = (lambda x, f: "" if x is None else format(x, f))
-        table.add_row(
-            ((r["departure_tdb"] or r["depart_tdb"])[:16 if refined else 10]) + (" *free" if refined else ""),
-            fmt(r["tf_days"], ".2f"), (r["arrival_tdb"] or "")[:10], r["status"],
-            fmt(r["position_miss_km"], ".2f"), fmt(r["velocity_miss_m_s"], ".4f"),
-            r["warm_start"] or "", style="bold green" if mark else None)
+        depart = (r["departure_tdb"] or r["depart_tdb"])
+        cells = [depart[:16].replace("T", " ") + "*" if refined else depart[:10],
+                 fmt(r["tf_days"], ".2f"), (r["arrival_tdb"] or "")[:10],
+                 (r["status"] or "").replace("_", " "),
+                 fmt(r["position_miss_km"], ".1f"), fmt(r["velocity_miss_m_s"], ".4f")]
+        if wide:
+            cells.append(r["warm_start"] or "")
+        table.add_row(*(escape(x) for x in cells), style="bold green" if mark else None)
     c.print(table)
     for note in result["notes"]:
-        c.print(f"[yellow]note: {note}[/]")
+        c.print(f"[yellow]note: {escape(note)}[/]")
     if best is not None:
         c.print(f"[bold]best departure {best['departure_tdb']} TDB: flight {best['tf_days']:.2f} days "
                 f"({best['tf_days'] / 365.25:.3f} years), arrival {best['arrival_tdb']} TDB[/]")
     for k, v in result.get("files", {}).items():
-        c.print(f"  wrote {k}: {v}")
+        c.print(f"  wrote {escape(k)}: {escape(v)}")
