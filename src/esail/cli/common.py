@@ -134,6 +134,8 @@ def _command_name(func) -> str:
     import click
 
     ctx = click.get_current_context(silent=True)
-    if ctx is None:
-        return func.__name__
-    return " ".join(ctx.command_path.split()[1:]) or ctx.command_path
+    names = []
+    while ctx is not None and ctx.parent is not None:  # the root's name is the program's
+        names.append(ctx.info_name)
+        ctx = ctx.parent
+    return " ".join(reversed(names)) or func.__name__

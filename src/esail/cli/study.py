@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from .common import console, handle_errors, print_json
+from .common import console, escape, handle_errors, print_json
 from .options import (
     Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, Scheduler
 )
