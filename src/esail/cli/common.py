@@ -69,9 +69,7 @@ def escape(text) -> str:
 
 def debug_enabled() -> bool:
     """``esail --debug ...`` or ESAIL_DEBUG=1 (any value but "", "0", "false", "no")."""
-    import click
-
-    ctx = click.get_current_context(silent=True)
+    ctx = _current_context()
     if ctx is not None and ctx.find_root().params.get("debug"):
         return True
     return os.environ.get("ESAIL_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
@@ -88,22 +86,20 @@ def handle_errors(func):
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        import click
-
         from ..errors import ConvergenceError, EsailError
 
         json_out = bool(kwargs.get("json_out"))
         try:
             return func(*args, **kwargs)
-        except (typer.Exit, typer.Abort, click.exceptions.Exit, click.ClickException, click.Abort):
-            raise  # typer 0.2x has its own Exit/Abort, not click's: both are deliberate exits
-        except ConvergenceError as exc:
-            _exit(EXIT_NOT_CONVERGED, "not_converged", str(exc), json_out)
-        except EsailError as exc:
-            _exit(EXIT_BAD_INPUT, "input", str(exc), json_out)
         except KeyboardInterrupt:
             _exit(EXIT_INTERRUPTED, "interrupted", "interrupted (Ctrl-C)", json_out, prefix="")
         except Exception as exc:
+            if _from_cli_framework(exc):
+                raise  # typer.Exit, Abort, BadParameter: deliberate exits with their own code
+            if isinstance(exc, ConvergenceError):
+                _exit(EXIT_NOT_CONVERGED, "not_converged", str(exc), json_out)
+            if isinstance(exc, EsailError):
+                _exit(EXIT_BAD_INPUT, "input", str(exc), json_out)
             message = (f"internal error in {_command_name(func)}: {type(exc).__name__}: {exc}"
                        + ("" if debug_enabled() else " (run with --debug for the traceback)"))
             _exit(EXIT_INTERNAL, "internal", message, json_out)
@@ -129,11 +125,23 @@ def _one_line(message: str) -> str:
     return " ".join(str(message).split())
 
 
+def _from_cli_framework(exc: BaseException) -> bool:
+    """An exception of Typer or Click (Typer 0.2x vendors Click as ``typer._click``)."""
+    return type(exc).__module__.split(".")[0] in ("typer", "click")
+
+
+def _current_context():
+    """The running command's Click context, or None (a command called as a function)."""
+    try:
+        from typer.main import get_current_context  # Typer's vendored Click
+    except ImportError:  # Typer releases that use Click itself
+        from click import get_current_context
+    return get_current_context(silent=True)
+
+
 def _command_name(func) -> str:
     """The command as typed, without the program name ("transfer", "study degree")."""
-    import click
-
-    ctx = click.get_current_context(silent=True)
+    ctx = _current_context()
     names = []
     while ctx is not None and ctx.parent is not None:  # the root's name is the program's
         names.append(ctx.info_name)
