@@ -12,9 +12,9 @@ import typer
 
 from .. import __version__
 from ..methods import DEFAULT_METHOD  # esail.methods imports NumPy only (casadi stays lazy)
-from .common import (
-    EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console, escape,
-    handle_errors, print_json
+from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)
+    EXIT_BAD_INPUT, EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console,
+    escape, handle_errors, print_json
 )
 from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
 

@@ -49,7 +49,8 @@ def ac_command(
     """Flight time against a_c at one departure date, by continuation in a_c (each value also
     solved from scratch; the better verified solution is kept).
 
-    Exit codes: 0 every a_c verified, 1 some did not, 2 bad input, 130 interrupted.
+    Exit codes: 0 every a_c verified, 1 some did not, 2 bad input, 4 internal error,
+    130 interrupted.
     """
     from ..epochs import et_to_iso, parse_epoch
     from ..errors import InputError
