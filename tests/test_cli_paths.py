@@ -82,7 +82,7 @@ def continuation_solution() -> Solution:
     sol = reference()
     sol.method = Hybrid().to_dict()
     sol.info.update({
-        "warm_start": "phase-free continuation", "bezier": None, "wall_time_s": 4.2,
+        "warm_start": "phase-free continuation", "bezier": None, "wall_time_s": 4.2, "revs": None,
         "continuation": [{"stage": f"circular orbit R = {r} AU (phase free)", "converged": True,
                           "iterations": 40, "tf_days": 450.0, "segments": 30,
                           "solve_time_s": 0.3, "build_time_s": 0.4} for r in (1.48, 1.52)]
@@ -99,6 +99,7 @@ def test_hybrid_continuation_path_prints_its_summary(monkeypatch):
     assert res.exit_code == 0, res.output
     assert "phase-free continuation, 3 stages, 100 iterations" in res.stdout
     assert "no Bezier stage" in res.stdout and "VERIFIED" in res.stdout
+    assert "revolutions flown;" in res.stdout  # no "(guess: ? whole)" without a guess
     res = run(*EM, "--ac", "2", "--json")
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout)

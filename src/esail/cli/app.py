@@ -292,8 +292,9 @@ def _method_line(sol) -> str:
     """One line: the method, its mesh, and which path it took (every method and path)."""
     info = sol.info or {}
     name = (sol.method or {}).get("name", "?")
-    line = (f"{name}, {_fmt(info.get('segments'), 'd')} segments, "
-            f"{sol.sweep_revolutions:.2f} revolutions flown (guess: {_fmt(info.get('revs'), 'd')} whole)")
+    line = f"{name}, {_fmt(info.get('segments'), 'd')} segments, {sol.sweep_revolutions:.2f} revolutions flown"
+    if info.get("revs") is not None:  # the continuation path starts from no guess
+        line += f" (guess: {_fmt(info['revs'], 'd')} whole)"
     if name == "bezier":
         f = info.get("feasibility") or {}
         line += (f", degree {sol.method.get('degree')}, {sol.method.get('check_points')} check points; "
