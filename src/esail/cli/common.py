@@ -1,15 +1,28 @@
-"""What every command shares: JSON output, one-line errors, the Rich console."""
+"""What every command shares: JSON output, one-line errors and exit codes, the Rich console."""
 
 from __future__ import annotations
 
 import functools
 import json
 import math
+import os
 import sys
 
 import typer
 
 FRAME_NOTE = "heliocentric ecliptic J2000 (SPICE ECLIPJ2000), epochs TDB"
+
+# The exit codes of every command (README.md, "Exit codes"; `esail --help`).
+EXIT_VERIFIED = 0
+EXIT_NOT_CONVERGED = 1
+EXIT_BAD_INPUT = 2
+EXIT_NOT_VERIFIED = 3
+EXIT_INTERNAL = 4
+EXIT_INTERRUPTED = 130
+
+EXIT_CODES_HELP = ("Exit codes: 0 verified (or done); 1 the solver did not converge or gave up; "
+                   "2 bad input; 3 converged but failed verification; 4 internal error "
+                   "(rerun with --debug for the traceback); 130 interrupted (Ctrl-C).")
 
 
 def console():
@@ -39,22 +52,98 @@ def print_json(data) -> None:
     sys.stdout.write(json.dumps(_clean(data), indent=2) + "\n")
 
 
-def fail(message: str, code: int = 2) -> None:
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:
     """Print a one-line reason on stderr and exit non-zero."""
-    sys.stderr.write(f"error: {message}\n")
+    sys.stderr.write(f"error: {_one_line(message)}\n")
     raise typer.Exit(code)
 
 
+def escape(text) -> str:
+    """``text`` safe to print through Rich: its square brackets are not markup. Every
+    user-supplied string (body names, paths, solver statuses) goes through this, or a name
+    like ``[/oops]`` raises MarkupError and ``[bold]Rock[/]`` prints as "Rock"."""
+    from rich.markup import escape as rich_escape
+
+    return rich_escape(str(text))
+
+
+def debug_enabled() -> bool:
+    """``esail --debug ...`` or ESAIL_DEBUG=1 (any value but "", "0", "false", "no")."""
+    ctx = _current_context()
+    if ctx is not None and ctx.find_root().params.get("debug"):
+        return True
+    return os.environ.get("ESAIL_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
+
+
 def handle_errors(func):
-    """Turn esail's own errors into a one-line reason and exit code 2."""
+    """Every command's exit path: one line on stderr (and, under ``--json``, a JSON error
+    object on stdout) and the exit code of its kind.
+
+    esail's own errors exit 2 (bad input; a ConvergenceError, e.g. Kepler's equation, exits
+    1); Ctrl-C exits 130; anything else is a bug, exit 4, with the traceback only under
+    ``--debug``. Typer's own exits and usage errors pass through unchanged.
+    """
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from ..errors import EsailError
+        from ..errors import ConvergenceError, EsailError
 
+        json_out = bool(kwargs.get("json_out"))
         try:
             return func(*args, **kwargs)
-        except EsailError as exc:
-            fail(str(exc))
+        except KeyboardInterrupt:
+            _exit(EXIT_INTERRUPTED, "interrupted", "interrupted (Ctrl-C)", json_out, prefix="")
+        except Exception as exc:
+            if _from_cli_framework(exc):
+                raise  # typer.Exit, Abort, BadParameter: deliberate exits with their own code
+            if isinstance(exc, ConvergenceError):
+                _exit(EXIT_NOT_CONVERGED, "not_converged", str(exc), json_out)
+            if isinstance(exc, EsailError):
+                _exit(EXIT_BAD_INPUT, "input", str(exc), json_out)
+            message = (f"internal error in {_command_name(func)}: {type(exc).__name__}: {exc}"
+                       + ("" if debug_enabled() else " (run with --debug for the traceback)"))
+            _exit(EXIT_INTERNAL, "internal", message, json_out)
 
+    wrapper.esail_handles_errors = True  # tests check that every command is wrapped
     return wrapper
+
+
+def _exit(code: int, kind: str, message: str, json_out: bool, prefix: str = "error: ") -> None:
+    if debug_enabled():
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+    message = _one_line(message)
+    if json_out:
+        # stdout stays one JSON document a script can parse whatever happened.
+        print_json({"error": {"code": code, "kind": kind, "message": message}})
+    sys.stderr.write(f"{prefix}{message}\n")
+    raise typer.Exit(code)
+
+
+def _one_line(message: str) -> str:
+    return " ".join(str(message).split())
+
+
+def _from_cli_framework(exc: BaseException) -> bool:
+    """An exception of Typer or Click (Typer 0.2x vendors Click as ``typer._click``)."""
+    return type(exc).__module__.split(".")[0] in ("typer", "click")
+
+
+def _current_context():
+    """The running command's Click context, or None (a command called as a function)."""
+    try:
+        from typer.main import get_current_context  # Typer's vendored Click
+    except ImportError:  # Typer releases that use Click itself
+        from click import get_current_context
+    return get_current_context(silent=True)
+
+
+def _command_name(func) -> str:
+    """The command as typed, without the program name ("transfer", "study degree")."""
+    ctx = _current_context()
+    names = []
+    while ctx is not None and ctx.parent is not None:  # the root's name is the program's
+        names.append(ctx.info_name)
+        ctx = ctx.parent
+    return " ".join(reversed(names)) or func.__name__
