@@ -14,6 +14,7 @@ All accelerations here are canonical (AU/TU^2) and the distance r is in AU (r_E 
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -24,6 +25,12 @@ from ..errors import InputError
 from ..units import mm_s2_to_acc
 
 THROTTLE_MODES = ("free", "on")
+
+
+def is_real(value) -> bool:
+    """A finite real number, and not a bool (``True`` is an int to Python, not a parameter)."""
+    return (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+            and math.isfinite(value))
 
 
 @dataclass(frozen=True)
@@ -42,20 +49,28 @@ class SailModel(ABC):
 
     def __post_init__(self):
         ac = self.ac_mm_s2
-        if not isinstance(ac, (int, float)) or not math.isfinite(ac) or ac <= 0:
+        if not is_real(ac) or ac <= 0:
             raise InputError(
                 f"ac_mm_s2 (--ac) = {ac!r}: the characteristic acceleration must be a positive number "
                 "of mm/s^2 (E-sail designs are typically 0.1 to 2)."
             )
-        if self.throttle not in THROTTLE_MODES:
+        if not isinstance(self.throttle, str) or self.throttle not in THROTTLE_MODES:
             raise InputError(
                 f"throttle (--throttle) = {self.throttle!r}: choose 'free' (kappa in [0, 1]) or 'on' (kappa = 1)."
             )
         cap = self.alpha_max_deg
-        if not isinstance(cap, (int, float)) or not (0.0 < cap <= 90.0):
+        if not is_real(cap) or not (0.0 < cap <= 90.0):
             raise InputError(
-                f"alpha_max_deg (--alpha-max) = {cap!r}: the pitch cap must be in (0, 90] degrees."
+                f"alpha_max_deg (--alpha-max) = {cap!r}: the pitch cap must be a number in (0, 90] degrees."
             )
+
+    def _check_r(self, r) -> float:
+        """``r`` (AU) as a float, refused unless a finite positive number."""
+        if not is_real(r) or r <= 0:
+            raise InputError(
+                f"r={r!r}: the distance from the Sun must be a finite positive number of AU."
+            )
+        return float(r)
 
     # ----------------------------------------------------------------------- basics
     @property

@@ -179,7 +179,7 @@ class ESail(SailModel):
         return kappa, pitch, clock
 
     def bubble(self, r):
-        scale = float(self.scale(r))
+        scale = float(self.scale(self._check_r(r)))
         pitch_t = min(math.radians(45.0), self.alpha_max)
         return {
             "scale": scale,

@@ -95,7 +95,7 @@ class PhotonSail(SailModel):
         return kappa, pitch, clock
 
     def bubble(self, r):
-        scale = float(self.scale(r))
+        scale = float(self.scale(self._check_r(r)))
         pitch_t = min(math.atan(1.0 / math.sqrt(2.0)), self.alpha_max)
         return {
             "scale": scale,
