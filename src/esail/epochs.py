@@ -8,6 +8,10 @@ quantity SPICE calls ephemeris time (ET). Users write
   leap-second table shipped in ``esail/data/leap_seconds.csv`` (IERS Bulletin C),
 * ``JD2461802.5`` or ``JD 2461802.5``: a Julian date in TDB.
 
+From Python, :func:`parse_epoch` also takes a timezone-aware ``datetime`` (converted from
+UTC) and an astropy ``Time`` (converted on its own scale; astropy stays optional). A naive
+``datetime`` is refused: it names no time scale, and TDB and UTC differ by over a minute.
+
 TT - TDB is at most 1.7 ms; it is modelled with the usual two-term series
 (Explanatory Supplement 1992, eq. 2.222-1), ample for trajectory design.
 """
@@ -106,22 +110,48 @@ def et_to_iso(et: float, *, seconds: bool = True) -> str:
     return moment.strftime("%Y-%m-%dT%H:%M:%S" if seconds else "%Y-%m-%d")
 
 
+def et_to_iso_ms(et: float) -> str:
+    """TDB seconds past J2000 -> ``YYYY-MM-DDTHH:MM:SS.sss`` (TDB), rounded to the millisecond.
+
+    For messages that compare epochs near a boundary, where whole seconds would print two
+    different epochs the same.
+    """
+    if not math.isfinite(float(et)):
+        return repr(float(et))
+    moment = _J2000_DT + _dt.timedelta(milliseconds=round(float(et) * 1000.0))
+    return moment.isoformat(timespec="milliseconds")
+
+
 _JD = re.compile(r"^\s*JD\s*([0-9]+(?:\.[0-9]*)?)\s*(TDB)?\s*$", re.IGNORECASE)
 _SCALE = re.compile(r"^(.*?)(?:\s+(UTC|TDB)|(Z))\s*$", re.IGNORECASE)
 
 
-def parse_epoch(text: str | float, *, name: str = "epoch") -> float:
+def parse_epoch(text, *, name: str = "epoch") -> float:
     """Parse a user epoch into TDB seconds past J2000.
 
-    Accepts ISO dates and date-times (TDB unless suffixed ``UTC`` or ``Z``), or a Julian
-    date written ``JD2461802.5``. ``name`` is the parameter named in error messages.
+    Accepts ISO dates and date-times (TDB unless suffixed ``UTC`` or ``Z``), a Julian date
+    written ``JD2461802.5``, a timezone-aware ``datetime.datetime`` (its UTC instant) or a
+    scalar astropy ``Time`` (any scale astropy knows). ``name`` is the parameter named in
+    error messages.
     """
+    if _is_astropy_time(text):
+        return _astropy_time_to_et(text, name)
+    if isinstance(text, _dt.datetime):
+        return _aware_datetime_to_et(text, name)
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         raise InputError(
             f"{name}={text!r} is a bare number; write a date like 2029-02-01 or a Julian date "
             "like JD2461802.5."
         )
-    raw = str(text).strip()
+    if not isinstance(text, str):
+        # str() of an arbitrary object (a date, a foreign time type) would be read as TDB and
+        # could land seconds or minutes off: refuse rather than guess its scale.
+        raise InputError(
+            f"{name}={text!r} ({type(text).__name__}) is not an epoch; pass a string such as "
+            "'2029-02-01' (TDB) or '2029-02-01T06:30:00 UTC', a timezone-aware datetime, or an "
+            "astropy Time."
+        )
+    raw = text.strip()
     match = _JD.match(raw)
     if match:
         return jd_to_et(float(match.group(1)))
@@ -144,3 +174,40 @@ def parse_epoch(text: str | float, *, name: str = "epoch") -> float:
             "a ' UTC' suffix or in TDB with no suffix."
         )
     return utc_datetime_to_et(moment) if scale == "UTC" else tdb_datetime_to_et(moment)
+
+
+def _is_astropy_time(value) -> bool:
+    # Duck typing keeps astropy optional: esail never imports it unless handed one of its objects.
+    return type(value).__module__.startswith("astropy")
+
+
+def _astropy_time_to_et(value, name: str) -> float:
+    if not getattr(value, "isscalar", True):
+        raise InputError(
+            f"{name}: an astropy Time array of shape {getattr(value, 'shape', '?')} was given; "
+            "pass one epoch (a scalar Time)."
+        )
+    try:
+        tdb = value.tdb  # astropy converts from the Time's own scale (UTC, TT, TAI, ...)
+        jd1, jd2 = float(tdb.jd1), float(tdb.jd2)
+    except Exception as exc:  # astropy raises its own types (e.g. for UTC before 1960)
+        raise InputError(
+            f"{name}={value!r} ({type(value).__name__}): not an astropy Time that converts to "
+            f"TDB ({type(exc).__name__}: {exc}); pass a scalar astropy Time or a date string."
+        ) from None
+    # Two-part JD keeps sub-microsecond precision: subtract J2000 from the larger part first.
+    et = ((jd1 - J2000_JD) + jd2) * DAY_S
+    if not math.isfinite(et):
+        raise InputError(f"{name}={value!r} is not a finite epoch; give a real date.")
+    return et
+
+
+def _aware_datetime_to_et(moment: _dt.datetime, name: str) -> float:
+    if moment.tzinfo is None or moment.utcoffset() is None:
+        raise InputError(
+            f"{name}={moment.isoformat()!r} is a naive datetime, which names no time scale; "
+            "attach a tzinfo (e.g. tzinfo=datetime.timezone.utc) or pass a string with ' UTC' "
+            "or ' TDB' such as '2029-02-01T06:30:00 UTC'."
+        )
+    utc = moment.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+    return utc_datetime_to_et(utc)

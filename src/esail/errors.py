@@ -34,13 +34,17 @@ class EphemerisRangeError(InputError):
     """
 
     def __init__(self, body: str, epoch: float, start: float, end: float, source: str = ""):
-        from .epochs import et_to_iso
+        from .epochs import et_to_iso_ms
 
         self.body, self.epoch, self.start, self.end, self.source = body, epoch, start, end, source
         where = f" ({source})" if source else ""
+        # Milliseconds and the distance outside: an epoch a second past the end must not
+        # print the same as the end itself.
+        side = f"{epoch - end:.3f} s after its end" if epoch > end else f"{start - epoch:.3f} s before its start"
         super().__init__(
-            f"epoch {et_to_iso(epoch)} TDB is outside the ephemeris of {body}{where}, which covers "
-            f"{et_to_iso(start)} to {et_to_iso(end)} TDB; choose an epoch inside that span."
+            f"epoch {et_to_iso_ms(epoch)} TDB is outside the ephemeris of {body}{where}, which "
+            f"covers {et_to_iso_ms(start)} to {et_to_iso_ms(end)} TDB ({side}); choose an epoch "
+            "inside that span."
         )
 
 
