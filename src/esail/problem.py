@@ -26,21 +26,33 @@ import numpy as np
 from .epochs import et_to_iso, parse_epoch
 from .errors import InputError
 from .sail import ESail, SailModel, sail_from_dict
+from .sail.base import is_real
 from .units import DAY_S, TU_DAYS, TU_S
 
 DEFAULT_MAX_DAYS = 7300.0
 """Default upper bound on the flight time: 20 years (clipped to the ephemeris span)."""
 MIN_TF_DAYS = 1.0
+EPHEMERIS_MARGIN_DAYS = 1.0
+"""The latest arrival a rendezvous allows lies this far inside the ephemerides' span."""
 
 NLP_EPOCH_BLOCK_DAYS = 4 * 365.25
 """Ephemeris fits inside NLPs cover whole blocks of this many days (see
 :meth:`Rendezvous.epoch_functions`)."""
 
 
+def _epoch_et(value, name: str) -> float:
+    """An epoch argument as TDB seconds past J2000: a float passes (if finite), else parse it."""
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise InputError(f"{name}={value!r}: TDB seconds past J2000 must be finite; or give a date.")
+        return value
+    return parse_epoch(value, name=name)
+
+
 def _check_max_days(max_days):
     if max_days is None:
         return
-    if not isinstance(max_days, (int, float)) or not math.isfinite(max_days) or max_days <= MIN_TF_DAYS:
+    if not is_real(max_days) or max_days <= MIN_TF_DAYS:
         raise InputError(
             f"max_days (--max-days) = {max_days!r}: the flight-time bound must be a number of days "
             f"above {MIN_TF_DAYS:g} (default {DEFAULT_MAX_DAYS:g})."
@@ -55,14 +67,16 @@ class Rendezvous:
     ``max_days``: upper bound on the flight time in days (default 20 years, clipped so the
     latest arrival stays inside the ephemeris span). ``kernel``: optional SPICE SPK file
     holding the target. ``elements``: optional TOML/JSON orbital-elements file defining the
-    target (then ``target`` is only a label).
+    target; ``target`` must then be omitted (None, "" or "-") or match the file's name, number
+    or designation, and is recorded as the file's name; ``kernel`` and ``elements`` together
+    are refused (docs/problems.md).
     ``depart_between``: optional (earliest, latest) departure epochs; the departure epoch
     becomes a decision variable in that interval, with ``depart`` as its first guess.
     The solution's problem is then this problem fixed at the optimised epoch
     (:meth:`at_departure`), which keeps the interval for the record.
     """
 
-    target: str
+    target: str | None
     depart: str | float
     sail: SailModel = field(default_factory=ESail)
     departure: str = "earth"
@@ -74,61 +88,82 @@ class Rendezvous:
     kind = "rendezvous"
 
     def __post_init__(self):
-        from .ephemeris import get_body
-
         if not isinstance(self.sail, SailModel):
             raise InputError(f"sail={self.sail!r}: pass a sail model such as esail.sail.ESail(1.0).")
         _check_max_days(self.max_days)
-        self.et0 = self.depart if isinstance(self.depart, float) else parse_epoch(self.depart, name="depart (--depart)")
+        self.et0 = _epoch_et(self.depart, "depart (--depart)")
         self.window_et = None
         if self.depart_between is not None:
             if not (isinstance(self.depart_between, (tuple, list)) and len(self.depart_between) == 2):
                 raise InputError(f"depart_between (--depart-between) = {self.depart_between!r}: give two epochs, earliest first.")
-            lo, hi = (v if isinstance(v, float) else parse_epoch(v, name="depart_between (--depart-between)")
-                      for v in self.depart_between)
+            lo, hi = (_epoch_et(v, "depart_between (--depart-between)") for v in self.depart_between)
             if not lo < hi:
                 raise InputError(
                     f"depart_between (--depart-between): {et_to_iso(lo, seconds=False)} is not before "
                     f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
             self.et0 = min(max(self.et0, lo), hi)  # the first guess, inside the interval
             self.window_et = (lo, hi)
+        self._resolve_bodies()
+        self._check_spans()
+
+    def _resolve_bodies(self):
+        from .ephemeris import get_body
+
+        if not isinstance(self.departure, str) or not self.departure.strip():
+            raise InputError(f"departure (DEPARTURE) = {self.departure!r}: give a body name such as 'earth'.")
         self.dep_body = get_body(self.departure)
         if self.elements is not None:
-            from .ephemeris import load_elements_file
+            from .ephemeris.elements import check_label, load_elements_file
 
+            if self.kernel is not None:
+                raise InputError(
+                    f"kernel (--kernel) = {str(self.kernel)!r} and elements (--elements) = "
+                    f"{str(self.elements)!r} both define the target; give one of them."
+                )
             self.tgt_body = load_elements_file(self.elements)
+            check_label(self.target, self.tgt_body, what="target (TARGET)")
+            # The record names the body flown to, not a placeholder.
+            self.target = self.tgt_body.name
         else:
             self.tgt_body = get_body(self.target, kernel=self.kernel)
         if self.dep_body.name == self.tgt_body.name:
             raise InputError(
                 f"departure and target are both {self.dep_body.name!r}: choose two different bodies."
             )
+
+    def _check_spans(self):
+        from .errors import EphemerisRangeError
+
         for body in (self.dep_body, self.tgt_body):
             start, end = body.span
             for et in (self.et0, *(self.window_et or ())):
                 if not (start <= et <= end):
-                    from .errors import EphemerisRangeError
-
                     raise EphemerisRangeError(body.name, et, start, end, body.source)
         span_end = min(self.dep_body.span[1], self.tgt_body.span[1])
         latest = self.window_et[1] if self.window_et else self.et0
-        room_days = (span_end - latest) / DAY_S
+        # The latest arrival stays EPHEMERIS_MARGIN_DAYS inside the span: IPOPT may overstep a
+        # bound by its relaxation (about 1e-8 relative) and the days -> TU -> s round trip is
+        # inexact, and the verification must still find the target at the arrival epoch.
+        room_days = (span_end - latest) / DAY_S - EPHEMERIS_MARGIN_DAYS
+        end_text = f"the ephemeris ends {et_to_iso(span_end)} TDB"
+        if room_days <= MIN_TF_DAYS:
+            first = "the latest departure" if self.window_et else "depart"
+            raise InputError(
+                f"{first} {et_to_iso(latest)} TDB leaves no room for a transfer: {end_text} "
+                f"({room_days + EPHEMERIS_MARGIN_DAYS:.1f} days later) and arrivals must come at "
+                f"least {EPHEMERIS_MARGIN_DAYS:g} day before it; choose an earlier departure."
+            )
         if self.max_days is None:
             self.max_days_used = min(DEFAULT_MAX_DAYS, room_days)
         else:
             if self.max_days > room_days:
                 raise InputError(
                     f"max_days (--max-days) = {self.max_days:g}: the latest arrival "
-                    f"{et_to_iso(latest + self.max_days * DAY_S, seconds=False)} lies past the "
-                    f"end of the ephemeris ({et_to_iso(span_end, seconds=False)}); use at most "
+                    f"{et_to_iso(latest + self.max_days * DAY_S)} TDB lies past {end_text} "
+                    f"(less a margin of {EPHEMERIS_MARGIN_DAYS:g} day); use at most "
                     f"{math.floor(room_days)} days or an earlier departure."
                 )
             self.max_days_used = float(self.max_days)
-        if self.max_days_used <= MIN_TF_DAYS:
-            raise InputError(
-                f"depart={et_to_iso(self.et0)}: the ephemeris ends {room_days:.1f} days later; "
-                "choose an earlier departure."
-            )
 
     # -------------------------------------------------------------- method interface
     @property
@@ -230,6 +265,19 @@ class Rendezvous:
         }
 
 
+def _vector(key: str, value) -> np.ndarray:
+    """Three finite real numbers as a float array. Strings ("0.5") and booleans are refused:
+    NumPy would silently convert both, and either is a mistake in a canonical state."""
+    if isinstance(value, np.ndarray):
+        ok = value.dtype.kind in "iuf"
+    else:
+        ok = isinstance(value, (list, tuple)) and all(is_real(v) for v in value)
+    vec = np.asarray(value, dtype=float) if ok else None
+    if vec is None or vec.shape != (3,) or not np.all(np.isfinite(vec)):
+        raise InputError(f"{key}={value!r}: give three finite numbers (canonical units: AU, AU/TU).")
+    return vec
+
+
 @dataclass
 class PointToPoint:
     """Transfer between two Cartesian states (canonical units: AU, AU/TU; ECLIPJ2000).
@@ -252,17 +300,16 @@ class PointToPoint:
 
     def __post_init__(self):
         for key in ("r0", "v0", "rf", "vf"):
-            vec = np.asarray(getattr(self, key), dtype=float)
-            if vec.shape != (3,) or not np.all(np.isfinite(vec)):
-                raise InputError(f"{key}={getattr(self, key)!r}: give three finite numbers (canonical units).")
-            setattr(self, key, vec)
+            setattr(self, key, _vector(key, getattr(self, key)))
+        if not isinstance(self.name, str):
+            raise InputError(f"name={self.name!r}: the problem's name must be a string.")
         for key in ("r0", "rf"):
             if np.linalg.norm(getattr(self, key)) < 0.01:
                 raise InputError(f"{key}: the position is within 0.01 AU of the Sun; check the units (AU).")
         _check_max_days(self.max_days)
         self.max_days_used = float(self.max_days) if self.max_days is not None else DEFAULT_MAX_DAYS
         if self.tf_days is not None:
-            if not isinstance(self.tf_days, (int, float)) or not (MIN_TF_DAYS < self.tf_days <= self.max_days_used):
+            if not is_real(self.tf_days) or not (MIN_TF_DAYS < self.tf_days <= self.max_days_used):
                 raise InputError(
                     f"tf_days={self.tf_days!r}: a fixed flight time must be between {MIN_TF_DAYS:g} "
                     f"and max_days={self.max_days_used:g} days."
@@ -315,51 +362,174 @@ class PointToPoint:
         }
 
     @classmethod
-    def from_file(cls, path: str | Path) -> "PointToPoint":
-        """Read a JSON problem file: r0, v0, rf, vf (canonical), optional tf_days, max_days, sail keys."""
-        p = Path(path)
-        try:
-            data = json.loads(p.read_text())
-        except FileNotFoundError:
-            raise InputError(f"--problem {path}: no such file.") from None
-        except json.JSONDecodeError as exc:
-            raise InputError(f"--problem {path}: not valid JSON ({exc}).") from None
-        return problem_from_dict(data)
+    def from_file(cls, path: str | Path):
+        """Read a JSON problem file (either kind; see :func:`problem_from_file`)."""
+        return problem_from_file(path)
 
 
 SAIL_KEYS = ("sail", "ac_mm_s2", "throttle", "alpha_max_deg")
+VECTOR_KEYS = ("r0", "v0", "rf", "vf")
+POINT_TO_POINT_KEYS = {"kind", *VECTOR_KEYS, "tf_days", "max_days", "name", *SAIL_KEYS}
+RENDEZVOUS_KEYS = {"kind", "departure", "target", "depart", "depart_tdb", "depart_et",
+                   "depart_between", "depart_between_tdb", "depart_window_tdb", "max_days",
+                   "kernel", "elements", *SAIL_KEYS}
+MAX_JSON_BYTES = 64 * 2**20
+"""Larger files are refused before parsing: no problem or solution file comes near this."""
+
+
+def read_json_object(path: str | Path, what: str) -> dict:
+    """Parse the JSON file ``path`` whose top level must be an object.
+
+    ``what`` names the file in messages (e.g. ``"--problem problem.json"``). Every way a file
+    can fail to be such JSON (missing, a directory, binary, malformed, nested too deeply, an
+    array at the top) is one ``InputError`` line.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{what}: no such file.")
+    if not p.is_file():
+        raise InputError(f"{what}: not a regular file (a directory?); give the path of a JSON file.")
+    try:
+        if p.stat().st_size > MAX_JSON_BYTES:
+            raise InputError(f"{what}: {p.stat().st_size} bytes is too large for a JSON input file.")
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{what}: not a text file (not UTF-8); give a JSON file.") from None
+    except OSError as exc:
+        raise InputError(f"{what}: cannot be read ({exc.strerror or exc}).") from None
+    return parse_json_object(text, what)
+
+
+def parse_json_object(text: str, what: str) -> dict:
+    """``text`` parsed as JSON whose top level must be an object; InputError otherwise."""
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{what}: not valid JSON ({exc}).") from None
+    except RecursionError:
+        raise InputError(f"{what}: JSON nested too deeply to be an esail file.") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{what}: the JSON is {_json_type(data)}; an esail file is one object {{...}}.")
+    return data
+
+
+def _json_type(value) -> str:
+    names = {dict: "an object", list: "an array", str: "a string", bool: "a boolean",
+             int: "a number", float: "a number", type(None): "null"}
+    return names.get(type(value), type(value).__name__)
+
+
+def problem_from_file(path: str | Path):
+    """Read a JSON problem file (``"kind"``: ``"point_to_point"`` or ``"rendezvous"``).
+
+    Every error names the file: ``--problem FILE: key=value ...; fix``.
+    """
+    where = f"--problem {path}"
+    data = read_json_object(path, where)
+    try:
+        return problem_from_dict(data)
+    except InputError as exc:
+        # Keep the error's type and data (EphemerisRangeError, UnknownBodyError); add the file.
+        exc.args = (f"{where}: {exc}", *exc.args[1:])
+        raise
+
+
+def _check_types(data: dict, kind: str, types: dict) -> None:
+    """Refuse a present, non-null key whose value is not of the type ``types[key]`` names."""
+    for key, (check, wanted) in types.items():
+        if data.get(key) is not None and not check(data[key]):
+            raise InputError(f"{kind} problem: {key}={data[key]!r} must be {wanted}.")
+
+
+def _is_str(v):
+    return isinstance(v, str)
+
+
+def _is_pair_of_str(v):
+    return isinstance(v, (list, tuple)) and len(v) == 2 and all(isinstance(e, str) for e in v)
+
+
+def _is_vector(v):
+    return isinstance(v, (list, tuple)) and len(v) == 3 and all(is_real(e) for e in v)
+
+
+_RENDEZVOUS_TYPES = {
+    "departure": (_is_str, "a body name such as \"earth\""),
+    "target": (_is_str, "a body name such as \"mars\""),
+    "depart": (_is_str, "a date string such as \"2029-02-01\" (TDB)"),
+    "depart_tdb": (_is_str, "a date string such as \"2029-02-01T00:00:00\" (TDB)"),
+    "depart_et": (is_real, "a finite number of TDB seconds past J2000"),
+    "depart_between": (_is_pair_of_str, "two date strings, earliest first"),
+    "depart_between_tdb": (_is_pair_of_str, "two date strings, earliest first"),
+    "depart_window_tdb": (_is_pair_of_str, "two date strings, earliest first"),
+    "max_days": (is_real, "a number of days"),
+    "kernel": (_is_str, "the path of an SPK kernel"),
+    "elements": (_is_str, "the path of a TOML or JSON elements file"),
+}
+_POINT_TO_POINT_TYPES = {
+    **{k: (_is_vector, "three numbers (canonical units: AU, AU/TU)") for k in VECTOR_KEYS},
+    "tf_days": (is_real, "a number of days, or null for minimum time"),
+    "max_days": (is_real, "a number of days"),
+    "name": (_is_str, "a string"),
+}
+
+
+def _check_keys(data: dict, kind: str, known: set, required: tuple) -> None:
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{kind} problem: unknown keys {unknown}; known: {sorted(known)}.")
+    missing = [k for k in required if data.get(k) is None]
+    if missing:
+        raise InputError(f"{kind} problem lacks {', '.join(missing)}; see docs/problems.md.")
 
 
 def problem_from_dict(data: dict):
-    """Rebuild a problem from :meth:`to_dict` output (or a hand-written JSON problem file)."""
-    data = dict(data)
-    sail = sail_from_dict({k: data.pop(k) for k in SAIL_KEYS if k in data})
-    kind = data.pop("kind", "point_to_point" if "r0" in data else "rendezvous")
+    """Rebuild a problem from :meth:`to_dict` output (or a hand-written JSON problem file).
+
+    Keys, required keys and value types are checked for both kinds (docs/problems.md); a
+    typo or a string where a number belongs is an ``InputError`` naming the key.
+    """
+    if not isinstance(data, dict):
+        raise InputError(f"problem: {data!r} is {_json_type(data)}; a problem is an object of keys (docs/problems.md).")
+    kind = data.get("kind", "point_to_point" if "r0" in data else "rendezvous")
     if kind == "rendezvous":
-        et = data.pop("depart_et", None)
-        depart = data.pop("depart_tdb", None) or data.pop("depart", None)
-        between = data.get("depart_between_tdb") or data.get("depart_between")
-        problem = Rendezvous(
-            target=data["target"],
-            depart=float(et) if et is not None else depart,
-            depart_between=tuple(between) if between else None,
-            sail=sail,
-            departure=data.get("departure", "earth"),
-            max_days=data.get("max_days"),
-            kernel=data.get("kernel"),
-            elements=data.get("elements"),
-        )
-        window = data.get("depart_window_tdb")
-        if window:
-            problem.depart_window = tuple(parse_epoch(e, name="depart_window_tdb") for e in window)
-        return problem
+        return _rendezvous_from_dict(data)
     if kind == "point_to_point":
-        missing = [k for k in ("r0", "v0", "rf", "vf") if k not in data]
-        if missing:
-            raise InputError(f"point-to-point problem lacks {', '.join(missing)} (canonical 3-vectors).")
-        known = {"r0", "v0", "rf", "vf", "tf_days", "max_days", "name"}
-        unknown = set(data) - known
-        if unknown:
-            raise InputError(f"point-to-point problem: unknown keys {sorted(unknown)}; known: {sorted(known | set(SAIL_KEYS))}.")
-        return PointToPoint(sail=sail, **data)
+        _check_keys(data, "point-to-point", POINT_TO_POINT_KEYS, VECTOR_KEYS)
+        _check_types(data, "point-to-point", _POINT_TO_POINT_TYPES)
+        sail = sail_from_dict({k: data[k] for k in SAIL_KEYS if k in data})
+        args = {k: v for k, v in data.items() if k not in SAIL_KEYS and k != "kind"}
+        return PointToPoint(sail=sail, **args)
     raise InputError(f"problem kind={kind!r}: choose 'rendezvous' or 'point_to_point'.")
+
+
+def _rendezvous_from_dict(data: dict) -> Rendezvous:
+    _check_keys(data, "rendezvous", RENDEZVOUS_KEYS, ())
+    _check_types(data, "rendezvous", _RENDEZVOUS_TYPES)
+    if data.get("target") is None and data.get("elements") is None:
+        raise InputError("rendezvous problem lacks target; give a body name (\"target\": \"mars\") "
+                         "or an \"elements\" file defining it.")
+    et = data.get("depart_et")
+    depart = data.get("depart_tdb") or data.get("depart")
+    between = data.get("depart_between_tdb") or data.get("depart_between")
+    if et is None and depart is None and not between:
+        raise InputError("rendezvous problem lacks depart; give \"depart\": \"2029-02-01\" (TDB) "
+                         "or \"depart_between\": [earliest, latest].")
+    if depart is None and et is None:
+        ends = [parse_epoch(e, name="depart_between") for e in between]
+        et = 0.5 * (ends[0] + ends[1])  # as the CLI does: the middle is the first guess
+    sail = sail_from_dict({k: data[k] for k in SAIL_KEYS if k in data})
+    problem = Rendezvous(
+        target=data.get("target"),
+        depart=float(et) if et is not None else depart,
+        depart_between=tuple(between) if between else None,
+        sail=sail,
+        departure=data.get("departure") or "earth",
+        max_days=data.get("max_days"),
+        kernel=data.get("kernel"),
+        elements=data.get("elements"),
+    )
+    window = data.get("depart_window_tdb")
+    if window:
+        problem.depart_window = tuple(parse_epoch(e, name="depart_window_tdb") for e in window)
+    return problem

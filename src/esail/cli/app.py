@@ -78,9 +78,14 @@ def state(
 
     et = parse_epoch(date, name="DATE")
     if elements is not None:
-        from ..ephemeris import load_elements_file
+        from ..ephemeris.elements import check_label, load_elements_file
 
+        if kernel is not None:
+            from ..errors import InputError
+
+            raise InputError("--kernel and --elements both define BODY: give one of them.")
         eph = load_elements_file(elements)
+        check_label(body, eph, what="BODY")
     else:
         eph = get_body(body, kernel=kernel)
     r, v = eph.state(et)
@@ -119,11 +124,13 @@ def sail(
     json_out: bool = typer.Option(False, "--json", help="Machine-readable output."),
 ):
     """The force bubble in numbers: the attainable thrust at distance R from the Sun."""
+    import math
+
     from ..errors import InputError
     from ..sail import make_sail
     from ..units import acc_to_mm_s2
 
-    if not (r > 0):
+    if not (math.isfinite(r) and r > 0):
         raise InputError(f"--r={r!r}: the distance from the Sun must be a positive number of AU.")
     model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
     b = model.bubble(r)
@@ -196,8 +203,9 @@ def transfer(
     solver = make_method(method, segments=segments, revs=revs, degree=degree,
                          check_points=check_points, verbose=verbose)
     if problem_file is not None:
-        if departure or target or depart:
-            raise InputError("--problem FILE replaces DEPARTURE TARGET --depart: give one or the other.")
+        if departure or target or depart or depart_between or kernel or elements or max_days is not None:
+            raise InputError("--problem FILE replaces DEPARTURE TARGET --depart, --depart-between, "
+                             "--kernel, --elements and --max-days (the file holds them): give one or the other.")
         problem = PointToPoint.from_file(problem_file)
     else:
         if not (departure and target):

@@ -111,7 +111,10 @@ def load_elements_file(path: str | Path) -> KeplerEphemeris:
     if not path.is_file():
         raise InputError(f"elements file {str(path)!r} does not exist.")
     suffix = path.suffix.lower()
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{where}not a text file (it is not UTF-8); give a TOML or JSON elements file.") from None
     if suffix == ".toml":
         import tomllib
 
@@ -124,9 +127,41 @@ def load_elements_file(path: str | Path) -> KeplerEphemeris:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise InputError(f"{where}not valid JSON: {exc}.") from None
+        except RecursionError:
+            raise InputError(f"{where}JSON nested too deeply; the elements are one flat table.") from None
     else:
         raise InputError(
             f"elements file {str(path)!r} must end in .toml or .json "
             f"(got {path.suffix or 'no suffix'!r})."
         )
     return elements_from_mapping(data, where=where)
+
+
+OMITTED_LABELS = (None, "", "-")
+"""What a body name may be when an elements file defines the body: omitted, empty or "-"."""
+
+
+def check_label(label, body: KeplerEphemeris, *, what: str = "TARGET", source: str = "--elements") -> None:
+    """Refuse a body name that contradicts the elements file defining the body.
+
+    ``label`` may be omitted (``None``, ``""`` or ``"-"``) or match the file's ``name``,
+    ``number`` or ``designation`` (case-insensitive); anything else is an ``InputError``,
+    since it would silently fly to (or print) a different body than the one named.
+    """
+    from .catalog import normalize
+
+    if label in OMITTED_LABELS:
+        return
+    if not isinstance(label, str):
+        raise InputError(f"{what}={label!r} must be a body name; with {source}, give the file's name or '-'.")
+    names = {normalize(body.name)}
+    if body.number is not None:
+        names.add(str(body.number))
+    if body.designation:
+        names.add(normalize(body.designation))
+    if normalize(label) not in names:
+        known = body.name + (f" (number {body.number})" if body.number is not None else "")
+        raise InputError(
+            f"{what}={label!r} does not match the body {source} defines, {known}; give "
+            f"{body.name!r} or '-' as {what}, or drop {source} to use the known body {label!r}."
+        )
