@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import EphemerisRangeError
 from .units import AU_KM, VU_KM_S
 
 DEFAULT_RTOL = 1e-11
@@ -131,7 +132,14 @@ def verify(solution, problem) -> dict:
     nodes = np.asarray(solution.x_nodes)
     path, ends = propagate_with_defects(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
                                         nodes)
-    rf, vf = problem.arrival_state(t[-1])
+    try:
+        rf, vf = problem.arrival_state(t[-1])
+        range_error = None
+    except EphemerisRangeError as exc:
+        # An arrival the target's ephemeris cannot place fails the verification; raising here
+        # would throw away the solution the solver found (it stays inspectable and written).
+        rf = vf = np.full(3, np.nan)
+        range_error = str(exc)
     pos_miss = float(np.linalg.norm(path[-1, :3] - rf) * AU_KM)
     vel_miss = float(np.linalg.norm(path[-1, 3:] - vf) * VU_KM_S * 1e3)
     seg_defect = float(np.max(np.linalg.norm(ends[:, :3] - nodes[1:, :3], axis=1)) * AU_KM)
@@ -141,9 +149,11 @@ def verify(solution, problem) -> dict:
             rn = float(np.linalg.norm(nodes[k, :3]))
             a = sail.accel_rtn(float(solution.kappa_raw[k]), np.asarray(solution.d_raw[k]), rn)
             violation = max(violation, sail.distance(a, rn))
-    ok = (pos_miss <= POSITION_TOLERANCE_KM and vel_miss <= VELOCITY_TOLERANCE_M_S
+    ok = (range_error is None and pos_miss <= POSITION_TOLERANCE_KM and vel_miss <= VELOCITY_TOLERANCE_M_S
           and violation <= CONTROL_TOLERANCE)
+    extra = {"error": range_error} if range_error else {}
     return {
+        **extra,
         "position_miss_km": pos_miss,
         "velocity_miss_m_s": vel_miss,
         "max_segment_defect_km": seg_defect,
