@@ -21,6 +21,7 @@ import numpy as np
 
 from . import __version__
 from .epochs import et_to_iso
+from .errors import InputError
 from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
 
 SCHEMA_VERSION = 1
@@ -167,37 +168,59 @@ class Solution:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Solution":
+        """Rebuild a solution from :meth:`to_dict` output (``schema_version`` 1 only).
+
+        The version, the keys, the array shapes (``t_tu`` n + 1, ``x_canonical`` (n + 1, 6),
+        ``kappa``, ``pitch_rad``, ``clock_rad`` n) and their finiteness are checked first;
+        any mismatch is one ``InputError`` line naming the key.
+        """
         from .problem import problem_from_dict
 
+        _check_header(data)
         raw = data["raw"]
-        opt = lambda key: None if raw.get(key) is None else np.asarray(raw[key], dtype=float)  # noqa: E731
+        t_nodes = _raw_array(raw, "t_tu", 1)
+        n = len(t_nodes) - 1
+        if n < 1:
+            raise InputError(f"raw.t_tu has {len(t_nodes)} node time(s); a solution needs at least 2.")
+        if not np.all(np.diff(t_nodes) > 0):
+            raise InputError("raw.t_tu: the node times must increase strictly (TU from departure).")
+        x_nodes = _raw_array(raw, "x_canonical", 2, (n + 1, 6))
+        controls = {key: _raw_array(raw, key, 1, (n,)) for key in ("kappa", "pitch_rad", "clock_rad")}
+        kappa_raw = _raw_array(raw, "kappa_raw", 1, (n,), optional=True)
+        d_raw = _raw_array(raw, "d_raw", 2, (n, 3), optional=True)
+        try:
+            nlp_point = _unpack_point(raw.get("nlp_point"))
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            raise InputError(f"raw.nlp_point is not a packed NLP point ({exc}); delete the key to drop it.") from None
         return cls(
             problem=problem_from_dict(data["problem"]),
             method=data["method"],
-            converged=bool(data["converged"]),
+            converged=data["converged"],
             solver_status=data["solver_status"],
-            iterations=int(data["iterations"]),
-            t_nodes=np.asarray(raw["t_tu"], dtype=float),
-            x_nodes=np.asarray(raw["x_canonical"], dtype=float),
-            kappa=np.asarray(raw["kappa"], dtype=float),
-            pitch=np.asarray(raw["pitch_rad"], dtype=float),
-            clock=np.asarray(raw["clock_rad"], dtype=float),
-            build_time_s=float(data.get("build_time_s", 0.0)),
-            solve_time_s=float(data.get("solve_time_s", 0.0)),
-            kappa_raw=opt("kappa_raw"),
-            d_raw=opt("d_raw"),
+            iterations=data["iterations"],
+            t_nodes=t_nodes,
+            x_nodes=x_nodes,
+            kappa=controls["kappa"],
+            pitch=controls["pitch_rad"],
+            clock=controls["clock_rad"],
+            build_time_s=_optional_seconds(data, "build_time_s"),
+            solve_time_s=_optional_seconds(data, "solve_time_s"),
+            kappa_raw=kappa_raw,
+            d_raw=d_raw,
             verification=data.get("verification"),
-            info=data.get("info", {}),
-            nlp_point=_unpack_point(raw.get("nlp_point")),
+            info=data.get("info") or {},
+            nlp_point=nlp_point,
         )
 
     @classmethod
     def from_json(cls, source: str | Path) -> "Solution":
         """Read a solution from a JSON string or a file path."""
+        from .problem import parse_json_object, read_json_object
+
         text = str(source)
-        if not text.lstrip().startswith("{"):
-            text = Path(source).read_text()
-        return cls.from_dict(json.loads(text))
+        if isinstance(source, str) and text.lstrip().startswith("{"):
+            return cls.from_dict(parse_json_object(text, "solution JSON"))
+        return cls.from_dict(read_json_object(source, f"solution {source}"))
 
     # ---------------------------------------------------------------- figures
     def plot(self, out_dir: str | Path | None = None, dpi: int = 150) -> dict:
@@ -282,6 +305,70 @@ def default_file_mode() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return 0o666 & ~mask
+
+
+def _check_header(data) -> None:
+    """The top level of a solution: an object of the known schema version, with its keys."""
+    if not isinstance(data, dict):
+        raise InputError(f"a solution is a JSON object, not {type(data).__name__}.")
+    version = data.get("schema_version")
+    if version != SCHEMA_VERSION:
+        found = "no schema_version" if version is None else f"schema_version={version!r}"
+        raise InputError(
+            f"{found}: this esail ({__version__}) reads solution schema_version "
+            f"{SCHEMA_VERSION}; re-run the transfer with this version to rewrite it."
+        )
+    missing = [k for k in ("problem", "method", "converged", "solver_status", "iterations", "raw")
+               if k not in data]
+    if missing:
+        raise InputError(f"not an esail solution: missing key(s) {', '.join(missing)}.")
+    checks = {"problem": (dict, "an object"), "method": (dict, "an object"),
+              "converged": (bool, "true or false"), "solver_status": (str, "a string"),
+              "raw": (dict, "an object")}
+    for key, (kind, wanted) in checks.items():
+        if not isinstance(data[key], kind):
+            raise InputError(f"{key}={_short(data[key])} must be {wanted}.")
+    it = data["iterations"]
+    if isinstance(it, bool) or not isinstance(it, int) or it < 0:
+        raise InputError(f"iterations={_short(it)} must be a whole number >= 0.")
+    for key in ("verification", "info"):
+        if data.get(key) is not None and not isinstance(data[key], dict):
+            raise InputError(f"{key}={_short(data[key])} must be an object or null.")
+
+
+def _raw_array(raw: dict, key: str, ndim: int, shape: tuple | None = None, *,
+               optional: bool = False) -> np.ndarray | None:
+    """``raw[key]`` as a finite float array of ``shape``; InputError naming the key otherwise."""
+    value = raw.get(key)
+    if value is None:
+        if optional:
+            return None
+        raise InputError(f"raw.{key} is missing; not a complete esail solution.")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"raw.{key} is not an array of numbers.") from None
+    if arr.ndim != ndim or (shape is not None and arr.shape != shape):
+        want = shape if shape is not None else f"{ndim}-D"
+        raise InputError(f"raw.{key} has shape {arr.shape}, expected {want} (n = number of segments).")
+    if not np.all(np.isfinite(arr)):
+        # JSON null (how NaN is written) arrives as NaN too.
+        raise InputError(f"raw.{key} holds non-finite values (NaN, inf or null); the file is damaged.")
+    return arr
+
+
+def _optional_seconds(data: dict, key: str) -> float:
+    value = data.get(key)
+    if value is None:
+        return 0.0
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{key}={_short(value)} must be a number of seconds.")
+    return float(value)
+
+
+def _short(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _pack_point(point: dict | None) -> dict | None:

@@ -20,22 +20,22 @@ def missing_plot_packages(*, report: bool = True, figures: bool = True) -> list[
 
 
 def load_solution(path: str):
-    """Read a solution.json, turning the usual mistakes into one-line InputErrors."""
-    import json
-
+    """Read a solution.json, turning every way it can be wrong into one-line InputErrors."""
     from ..errors import InputError
+    from ..problem import read_json_object
     from ..solution import Solution
 
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"SOLUTION {path}: no such file (give a solution.json written by "
+    where = f"SOLUTION {path}"
+    if not Path(path).exists():
+        raise InputError(f"{where}: no such file (give a solution.json written by "
                          "'esail transfer --out DIR').")
+    data = read_json_object(path, where)
     try:
-        return Solution.from_json(p)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"SOLUTION {path}: not valid JSON ({exc}).") from None
-    except KeyError as exc:
-        raise InputError(f"SOLUTION {path}: not an esail solution (missing key {exc}).") from None
+        return Solution.from_dict(data)
+    except InputError as exc:
+        # Keep the error's type and data; add which file it is about.
+        exc.args = (f"{where}: {exc}", *exc.args[1:])
+        raise
 
 
 @handle_errors
