@@ -80,3 +80,12 @@ def test_cli_transfer_problem_file_refuses_options_it_would_ignore(tmp_path, ext
     res = runner.invoke(app, ["transfer", "--problem", str(path), *extra])
     assert res.exit_code == 2, res.output
     assert "--problem FILE replaces" in res.output
+
+
+@pytest.mark.parametrize("content, word", [(b"\xff\xfe\x00binary", "not a text file"),
+                                           (("[" * 100_000 + "]" * 100_000).encode(), "nested too deeply")])
+def test_unreadable_elements_files_are_one_line_errors(tmp_path, content, word):
+    path = tmp_path / "rock.json"
+    path.write_bytes(content)
+    with pytest.raises(InputError, match=word):
+        Rendezvous("-", "2030-01-01", elements=str(path))

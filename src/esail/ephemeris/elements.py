@@ -109,7 +109,8 @@ def load_elements_file(path: str | Path) -> KeplerEphemeris:
     path = Path(path)
     where = f"{path.name}: "
     if not path.is_file():
-        raise InputError(f"elements file {str(path)!r} does not exist.")
+        problem = "is not a regular file (a directory?)" if path.exists() else "does not exist"
+        raise InputError(f"elements file {str(path)!r} {problem}; give a TOML or JSON elements file.")
     suffix = path.suffix.lower()
     try:
         text = path.read_text(encoding="utf-8")
