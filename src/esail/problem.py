@@ -490,7 +490,7 @@ def problem_from_dict(data: dict):
     typo or a string where a number belongs is an ``InputError`` naming the key.
     """
     if not isinstance(data, dict):
-        raise InputError(f"problem: {data!r} is {_json_type(data)}; a problem is an object of keys (docs/problems.md).")
+        raise InputError(f"problem: got {_json_type(data)}; a problem is an object of keys (docs/problems.md).")
     kind = data.get("kind", "point_to_point" if "r0" in data else "rendezvous")
     if kind == "rendezvous":
         return _rendezvous_from_dict(data)
