@@ -22,7 +22,7 @@ def test_version():
 def test_bodies_lists_planets_and_the_whole_catalog():
     res = run("bodies", "--json")
     assert res.exit_code == 0, res.output
-    rows = json.loads(res.output)
+    rows = json.loads(res.stdout)
     names = {r["name"].lower() for r in rows}
     assert {"earth", "mars", "jupiter", "didymos", "dionysus", "phaethon"} <= names
     assert sum(1 for r in rows if r["kind"] == "asteroid") == 19
@@ -32,7 +32,7 @@ def test_bodies_lists_planets_and_the_whole_catalog():
 def test_state_json_is_de421_in_km():
     res = run("state", "mars", "2029-02-01", "--json")
     assert res.exit_code == 0, res.output
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     assert data["frame"] == "ECLIPJ2000" and "DE421" in data["source"]
     r = data["position_km"]
     assert 1.3 < (sum(x * x for x in r) ** 0.5) / 149597870.7 < 1.7
@@ -68,7 +68,7 @@ def test_bad_input_exits_nonzero_with_one_line_reason(args, word):
 
 def test_sail_numbers():
     res = run("sail", "--ac", "1", "--r", "2", "--json")
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     assert data["max_radial_mm_s2"] == pytest.approx(0.5)
     assert data["max_transverse_mm_s2"] == pytest.approx(0.125)
     assert data["cone_half_angle_deg"] == pytest.approx(19.4712, abs=1e-4)
@@ -91,7 +91,7 @@ def test_point_to_point_problem_file(tmp_path):
                              "tf_days": 120.0, "ac_mm_s2": 1.0}))
     res = run("transfer", "--problem", str(f), "--json", "--segments", "20")
     assert res.exit_code == 0, res.output
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     assert data["tf_days"] == pytest.approx(120.0)
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"r0": [1, 0, 0]}))
@@ -129,7 +129,7 @@ def test_user_elements_file_for_state_and_transfer_validation(tmp_path):
                  'argp_deg = 20.0\nM_deg = 30.0\nepoch = "2030-01-01"\n')
     res = run("state", "rock", "2030-06-01", "--elements", str(f), "--json")
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["body"] == "Rock"
+    assert json.loads(res.stdout)["body"] == "Rock"
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "Bad"\na_au = 1.4\ne = 1.5\ni_deg = 3.0\nraan_deg = 10.0\n'
                    'argp_deg = 20.0\nM_deg = 30.0\nepoch = "2030-01-01"\n')
@@ -167,7 +167,7 @@ def test_study_degree_json_rows():
     res = runner.invoke(app, ["study", "degree", "earth", "mars", "--depart", "2029-02-01",
                               "--degrees", "6:8:2", "--revs", "0", "--check-points", "40", "--json"])
     assert res.exit_code == 0, res.output
-    rows = json.loads(res.output)["rows"]
+    rows = json.loads(res.stdout)["rows"]
     assert [r["degree"] for r in rows] == [6, 8]
     for r in rows:
         assert 400.0 < r["tf_days"] < 700.0

@@ -295,7 +295,7 @@ def elements_file(tmp_path, name: str) -> Path:
 @pytest.mark.parametrize("name", ["[/oops]", "[bold red]Rock[/]"])
 def test_markup_in_a_body_name_prints_literally(tmp_path, monkeypatch, name):
     f = elements_file(tmp_path, name)
-    res = run("state", "rock", "2030-06-01", "--elements", str(f))
+    res = run("state", "-", "2030-06-01", "--elements", str(f))
     assert res.exit_code == 0, res.output
     assert name in res.stdout
 
@@ -307,7 +307,7 @@ def test_markup_in_a_body_name_prints_literally(tmp_path, monkeypatch, name):
 
     returning(monkeypatch, Hybrid, make)
     out = tmp_path / "[out]"
-    res = run("transfer", "earth", "rock", "--depart", "2030-01-01", "--elements", str(f),
+    res = run("transfer", "earth", "-", "--depart", "2030-01-01", "--elements", str(f),
               "--out", str(out), "--no-plots")
     assert res.exit_code == 0, res.output
     assert f"Earth -> {name}, depart 2030-01-01" in res.stdout

@@ -54,7 +54,7 @@ def test_cli_state_refuses_a_body_the_file_does_not_define(rock):
     assert "BODY='mars' does not match" in res.output and "Traceback" not in res.output
     res = runner.invoke(app, ["state", "-", "2030-01-01", "--elements", rock, "--json"])
     assert res.exit_code == 0, res.output
-    assert json.loads(res.output)["body"] == "Rock"
+    assert json.loads(res.stdout)["body"] == "Rock"
 
 
 def test_cli_state_refuses_kernel_with_elements(rock, tmp_path):

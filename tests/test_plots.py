@@ -199,7 +199,7 @@ def test_cli_report_writes_html_and_pngs(tmp_path):
     res = CliRunner().invoke(app, ["report", str(FIXTURE), "-o", str(tmp_path / "r.html"),
                                    "--png", str(tmp_path / "png"), "--dpi", "40", "--json"])
     assert res.exit_code == 0, res.output
-    paths = json.loads(res.output)
+    paths = json.loads(res.stdout)
     assert Path(paths["report"]).stat().st_size > 1_000_000  # plotly.js is inside
     assert len(list((tmp_path / "png").glob("*.png"))) == len(figures.SOLUTION_FIGURES)
     bad = CliRunner().invoke(app, ["report", str(tmp_path / "nope.json")])
@@ -218,7 +218,7 @@ def test_cli_transfer_writes_figures_and_report(tmp_path):
     res = CliRunner().invoke(app, ["transfer", "earth", "mars", "--depart", "2029-02-01",
                                    "--out", str(out), "--report", "--json"])
     assert res.exit_code == 0, res.output
-    files = json.loads(res.output)["files"]
+    files = json.loads(res.stdout)["files"]
     assert set(files) == {"solution", "trajectory", "report", *figures.SOLUTION_FIGURES}
     assert len(list(out.glob("*.png"))) == len(figures.SOLUTION_FIGURES)
     assert "VERIFIED" in (out / "report.html").read_text()

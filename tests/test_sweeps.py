@@ -169,7 +169,7 @@ def test_summary_json(tmp_path):
         st.record(_row("b", tf=490.0, date="2029-02-01T00:00:00"))
     res = runner.invoke(app, ["survey", "summary", str(path), "--json"])
     assert res.exit_code == 0, res.output
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     assert data["best"][0]["tf_days"] == 490.0 and data["counts"]["total"] == 2
     assert runner.invoke(app, ["survey", "summary", str(path)]).exit_code == 0
 

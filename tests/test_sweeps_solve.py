@@ -156,7 +156,7 @@ def test_small_window_finds_the_2029_minimum_and_writes_its_files(tmp_path):
     assert res.exit_code == 0, res.output
     import json
 
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     grid = data["grid"]
     assert len(grid) == 5 and all(r["status"] == "verified" for r in grid)
     tf = [r["tf_days"] for r in grid]
@@ -185,7 +185,7 @@ def test_window_over_one_synodic_period_has_one_clear_minimum(tmp_path):
     res = runner.invoke(app, ["window", "earth", "mars", "--from", "2028-09-01", "--to", "2030-10-20",
                               "--step", "30", "--out", str(tmp_path / "w"), "--json"])
     assert res.exit_code == 0, res.output
-    data = json.loads(res.output)
+    data = json.loads(res.stdout)
     ok = [r for r in data["grid"] if r["status"] == "verified"]
     assert len(ok) >= 0.9 * len(data["grid"])
     tf = [r["tf_days"] for r in ok]
@@ -200,7 +200,7 @@ def test_ac_study_reproduces_the_steep_low_ac_gain(tmp_path):
 
     res = runner.invoke(app, ["study", "ac", "earth", "mars", "--depart", "2029-03-13",
                               "--ac", "0.5,0.6,1.0,1.1", "--json"])
-    rows = {r["ac_mm_s2"]: r for r in json.loads(res.output)["rows"]}
+    rows = {r["ac_mm_s2"]: r for r in json.loads(res.stdout)["rows"]}
     assert all(r["status"] == "verified" for r in rows.values()), rows
     low = rows[0.5]["tf_days"] - rows[0.6]["tf_days"]
     high = rows[1.0]["tf_days"] - rows[1.1]["tf_days"]
