@@ -218,49 +218,195 @@ class Solution:
 
         return write_report(self, path)
 
+    @property
+    def grade(self) -> int:
+        """The first part of :attr:`rank`: 0 converged and verified, 1 verified only, 2
+        converged only, 3 failed. A saved result is only replaced by one of the same grade or
+        a better (lower) one (:meth:`write`)."""
+        return self.rank[0]
+
     def write(self, out_dir: str | Path, *, plots: bool = False, report: bool = False,
               dpi: int = 150) -> dict:
-        """Write solution.json and trajectory.csv into out_dir (atomically). Returns the paths.
+        """Write solution.json and trajectory.csv into out_dir. Returns {name: path}.
 
         ``plots``: also the PNG figures (``<name>.png``); ``report``: also ``report.html``
-        (both need the ``plots`` extra). A failed solve never replaces a converged solution
-        already there: it goes to solution.failed.json instead, with no figures (they would
-        overwrite the converged solution's).
+        (both need the ``plots`` extra).
+
+        Nothing saved is lost: a result only replaces the solution.json already there when its
+        :attr:`grade` is at least as good (verified > converged > failed, as :attr:`rank`
+        orders them); a worse one goes to
+        ``solution.failed.json`` alone, with no CSV or figures (they would belong to the
+        better solution beside them). Every file is first rendered into a hidden staging
+        directory inside ``out_dir``, then moved into place, solution.json last; the JSON's
+        ``files`` manifest holds the sha256 of each file that belongs to it, and files of the
+        old solution that the new one does not have are removed. See docs/solution-schema.md.
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         target = out / "solution.json"
-        if not self.converged and target.exists():
-            try:
-                previous = json.loads(target.read_text())
-                if previous.get("converged"):
-                    target = out / "solution.failed.json"
-            except (OSError, json.JSONDecodeError):
-                pass
-        self.to_json(target)
-        paths = {"solution": str(target)}
-        if target.name == "solution.json":
-            traj = self.trajectory()
-            buf = io.StringIO()
-            writer = csv.writer(buf, lineterminator="\n")
-            writer.writerow(CSV_COLUMNS)
-            for row in zip(*(traj[c] for c in CSV_COLUMNS)):
-                writer.writerow([f"{v:.10g}" for v in row])
-            atomic_write(out / "trajectory.csv", buf.getvalue())
-            paths["trajectory"] = str(out / "trajectory.csv")
-            if plots or report:
-                from .plots.data import from_solution
+        previous = _read_previous(target)
+        if previous is not None and self.grade > _grade_of(previous):
+            failed = out / "solution.failed.json"
+            atomic_write(failed, self._json_text(files={}))
+            return {"solution": str(failed)}
+        _remove_abandoned_staging(out)
+        stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-", dir=str(out)))
+        try:
+            paths = self._render(stage, plots=plots, report=report, dpi=dpi)
+            files = {Path(p).name: {"sha256": _sha256(Path(p))} for p in paths.values()}
+            (stage / "solution.json").write_text(self._json_text(files=files))
+            # Companions first, the JSON last: until the JSON moves, the old JSON's manifest
+            # exposes any half-replaced companion; a reader never sees a new JSON whose files
+            # are still the old solution's.
+            for name in files:
+                _publish(stage / name, out / name)
+            _publish(stage / "solution.json", target)
+            stale = set(_manifest_names(previous)) - set(files)
+            for name in stale:
+                (out / name).unlink(missing_ok=True)
+        finally:
+            import shutil
 
-                data = from_solution(self)  # one re-integration for every figure
-                if plots:
-                    from .plots.figures import save_figures
+            shutil.rmtree(stage, ignore_errors=True)  # KeyboardInterrupt included
+        return {"solution": str(target)} | {k: str(out / Path(p).name) for k, p in paths.items()}
 
-                    paths.update(save_figures(data, out, dpi=dpi))
-                if report:
-                    from .plots.report import write_report
+    def _json_text(self, *, files: dict) -> str:
+        return json.dumps(self.to_dict() | {"files": files}, indent=1)
 
-                    paths["report"] = write_report(data, out / "report.html")
+    def _render(self, stage: Path, *, plots: bool, report: bool, dpi: int) -> dict:
+        """trajectory.csv and the requested figures and report, written into ``stage``."""
+        traj = self.trajectory()
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(CSV_COLUMNS)
+        for row in zip(*(traj[c] for c in CSV_COLUMNS)):
+            writer.writerow([f"{v:.10g}" for v in row])
+        (stage / "trajectory.csv").write_text(buf.getvalue())
+        paths = {"trajectory": str(stage / "trajectory.csv")}
+        if plots or report:
+            from .plots.data import from_solution
+
+            data = from_solution(self)  # one re-integration for every figure
+            if plots:
+                from .plots.figures import save_figures
+
+                paths.update(save_figures(data, stage, dpi=dpi))
+            if report:
+                from .plots.report import write_report
+
+                paths["report"] = write_report(data, stage / "report.html")
         return paths
+
+
+STAGING_PREFIX = ".esail-staging-"
+"""Hidden directories inside an output directory where :meth:`Solution.write` renders files
+before moving them into place; the writer's process id follows the prefix."""
+
+LEGACY_FILES = ("trajectory.csv", "report.html", "trajectory_3d.png", "top_view.png",
+                "controls.png", "states.png", "thrust.png", "force_bubble.png")
+"""The files a solution.json written before the ``files`` manifest may have beside it (the
+figure names of :data:`esail.plots.figures.SOLUTION_FIGURES`, not imported: matplotlib)."""
+
+
+def check_out_dir(out: str | Path | None, name: str = "--out") -> Path | None:
+    """Check, before anything is solved, that ``out`` can receive a solution: it is a
+    directory or can be created as one, files can be created in it (tried for real with a
+    probe file, since permission bits do not bind root), and a solution.json already there is
+    one (else it could not be graded against the new result). Raises :class:`InputError`."""
+    from .errors import InputError
+
+    if out is None:
+        return None
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{name} {out}: exists and is not a directory; give a directory path "
+                         "(it is created if missing).")
+    parent = p.resolve().parent
+    if not p.exists() and not parent.is_dir():
+        what = "is not a directory" if parent.exists() else "does not exist"
+        raise InputError(f"{name} {out}: the parent directory {parent} {what}; create it first "
+                         "or choose another path.")
+    where = p if p.exists() else parent
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".esail-probe-", dir=str(where))
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"{name} {out}: cannot write files in {where} ({exc.strerror or exc}); "
+                         "choose a writable directory.") from None
+    sol = p / "solution.json"
+    if sol.exists() or sol.is_symlink():
+        if _read_previous(sol) is None:
+            raise InputError(f"{name} {out}: {sol} is not an esail solution (not a JSON object); "
+                             "move it away or choose another directory.")
+    return p
+
+
+def _read_previous(path: Path) -> dict | None:
+    """The JSON object at ``path``, or None if there is none or it is not a JSON object."""
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _grade_of(data: dict) -> int:
+    """:attr:`Solution.grade` of a saved solution.json."""
+    verification = data.get("verification")
+    verified = isinstance(verification, dict) and bool(verification.get("passed"))
+    converged = bool(data.get("converged"))
+    return (0 if converged else 1) if verified else (2 if converged else 3)
+
+
+def _manifest_names(previous: dict | None) -> list[str]:
+    """The files that belong to a saved solution.json: its manifest, or for one written before
+    the manifest existed, every file esail may have written beside it."""
+    if previous is None:
+        return []
+    files = previous.get("files")
+    if not isinstance(files, dict):
+        return list(LEGACY_FILES)
+    # only plain names: a manifest must not make us delete outside the directory
+    return [n for n in files if isinstance(n, str) and n == Path(n).name and n not in ("", ".", "..")]
+
+
+def _publish(src: Path, dst: Path) -> None:
+    os.chmod(src, default_file_mode())  # mkstemp's 0600 would hide results from the group
+    os.replace(src, dst)
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _remove_abandoned_staging(out: Path) -> None:
+    """Remove staging directories left by writers that were killed (SIGKILL skips ``finally``).
+    A directory whose writer process is still alive (another write into the same place) is kept."""
+    import shutil
+
+    for d in out.glob(STAGING_PREFIX + "*"):
+        pid = d.name[len(STAGING_PREFIX):].split("-", 1)[0]
+        if d.is_dir() and pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # someone else's process
+    return True
 
 
 def atomic_write(path: Path, text: str) -> None:

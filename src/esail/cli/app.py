@@ -213,12 +213,9 @@ def transfer(
         problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
                              max_days=max_days, kernel=kernel, elements=elements,
                              depart_between=tuple(depart_between) if depart_between else None)
-    if out is not None:
-        from pathlib import Path
+    from ..solution import check_out_dir
 
-        parent = Path(out).resolve().parent
-        if not parent.exists():
-            raise InputError(f"--out {out}: the parent directory {parent} does not exist.")
+    check_out_dir(out)  # before the solve: a bad --out must not cost one
     plots = _plot_options(out, report, no_plots)
     sol = solver.solve(problem)
     paths = sol.write(out, plots=plots, report=report) if out is not None else {}

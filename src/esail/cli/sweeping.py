@@ -45,15 +45,13 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
 
 
 def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
-    from ..errors import InputError
+    """:func:`esail.solution.check_out_dir`, and the same for ``best/`` inside it (where the
+    window writes its best solution) when that exists already."""
+    from ..solution import check_out_dir as check
 
-    if out is None:
-        return None
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise InputError(f"{name} {out}: exists and is not a directory.")
-    if not p.resolve().parent.is_dir():
-        raise InputError(f"{name} {out}: the parent directory {p.resolve().parent} does not exist.")
+    p = check(out, name=name)
+    if p is not None and (p / "best").exists():
+        check(p / "best", name=name)
     return p
 
 
