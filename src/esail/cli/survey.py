@@ -72,6 +72,7 @@ def run(
     if same:
         raise InputError(f"--targets: {same[0]!r} is also the departure body; remove it or change --departure.")
     dates = date_grid(date_from, date_to, step)
+    sw.check_dates(tmpl, names, dates)
     if chain < 1:
         raise InputError(f"--chain {chain}: use at least 1 date per continuation chain.")
     total = count_cases(names, acs, dates, methods)
@@ -108,7 +109,7 @@ def run(
 @handle_errors
 def export(
     store_path: str = typer.Argument(..., help="The survey's SQLite store."),
-    csv_path: Optional[str] = typer.Option(None, "--csv", help="Write the summary columns as CSV to this file."),
+    csv_path: Optional[str] = typer.Option(None, "--csv", help="Write the summary columns as CSV to this file ('-': standard output)."),
     parquet_path: Optional[str] = typer.Option(None, "--parquet", help="Write them as Parquet (needs pyarrow: extra 'parquet')."),
     solutions: bool = typer.Option(False, "--solutions", help="Include each case's full solution JSON."),
 ):
@@ -119,16 +120,27 @@ def export(
     from ..sweeps.store import Store
     from ..sweeps import export as ex
 
+    from ..sweeps.store import probe_dir
+
     if (csv_path is None) == (parquet_path is None):
         raise InputError("give one of --csv FILE or --parquet FILE.")
+    option = "--csv" if csv_path else "--parquet"
+    if parquet_path == "-":
+        raise InputError("--parquet -: Parquet cannot be streamed to standard output; give a file, or use --csv -.")
+    to_stdout = csv_path == "-"
     dest = Path(csv_path or parquet_path)
-    if not dest.resolve().parent.is_dir():
-        raise InputError(f"{'--csv' if csv_path else '--parquet'} {dest}: the directory {dest.resolve().parent} does not exist.")
+    if not to_stdout:
+        if dest.is_dir():
+            raise InputError(f"{option} {dest}: is a directory; give a file path such as {dest / 'survey.csv'}.")
+        if not dest.resolve().parent.is_dir():
+            raise InputError(f"{option} {dest}: the directory {dest.resolve().parent} does not exist.")
+        probe_dir(dest.resolve().parent, option, str(dest))
     if parquet_path is not None:
         ex.require_pyarrow()
     with Store(store_path, create=False, name="STORE") as store:
-        n = ex.to_csv(store, dest, solutions=solutions) if csv_path else ex.to_parquet(store, dest, solutions=solutions)
-    typer.echo(f"wrote {n} rows to {dest}")
+        n = ex.to_csv(store, csv_path, solutions=solutions) if csv_path else ex.to_parquet(store, dest, solutions=solutions)
+    # with --csv - the rows are the output: the count goes to stderr
+    typer.echo(f"wrote {n} rows to {'standard output' if to_stdout else dest}", err=to_stdout)
 
 
 @survey_app.command("summary")

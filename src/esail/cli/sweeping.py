@@ -55,6 +55,23 @@ def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
     return p
 
 
+def check_dates(template, targets, dates, names=("--from", "--to")) -> None:
+    """Build the problems of the first and last date of each target now, so that a range that
+    leaves an ephemeris (or is otherwise invalid) is refused before anything is solved instead
+    of failing on every date of it."""
+    from ..epochs import et_to_iso
+    from ..errors import InputError
+    from ..sweeps.runner import build_problem
+
+    for target in targets:
+        for et, name, which in ((dates[0], names[0], "first"), (dates[-1], names[1], "last")):
+            try:
+                build_problem(template.replace(target=target, depart_et=float(et)))
+            except InputError as exc:
+                raise InputError(f"{name}: the {which} departure date, {et_to_iso(et, seconds=False)}, "
+                                 f"cannot be solved: {exc}") from exc
+
+
 def stderr_console():
     from rich.console import Console
 

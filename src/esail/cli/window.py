@@ -59,6 +59,7 @@ def window(
                        alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
     dates = date_grid(date_from, date_to, step)
+    sw.check_dates(tmpl, [tmpl.target], dates)
     if refine < 0:
         raise InputError(f"--refine {refine}: give 0 (off) or a positive number of minima to refine.")
     if chain is not None and chain < 1:
@@ -81,7 +82,7 @@ def window(
                                     on_event=prog.event)
         except KeyboardInterrupt:
             sw.interrupted(store_path if out_dir is not None else None, "window")
-        result["case"] = tmpl.to_dict() | {"depart_tdb": None, "depart_et": None}
+        result["case"] = tmpl.replace(kind="window").to_dict() | {"depart_tdb": None, "depart_et": None}
         files = {}
         if out_dir is not None:
             rows = result["grid"] + [r for r in result["refined"] if r]

@@ -9,7 +9,7 @@ import csv
 from pathlib import Path
 
 from ..errors import InputError
-from .store import SUMMARY_COLUMNS
+from .store import BOOL_COLUMNS, SUMMARY_COLUMNS
 
 BATCH = 2000
 
@@ -32,26 +32,39 @@ def _columns(solutions: bool) -> list[str]:
 
 
 def to_csv(store, path: str | Path, *, solutions: bool = False) -> int:
-    """Write every row to ``path`` (via a temporary file and a rename). Returns the row count."""
+    """Write every row to ``path`` (via a temporary file and a rename), or to standard output
+    when ``path`` is ``"-"``. Booleans are written 0/1, as stored. Returns the row count."""
     import os
+    import sys
     import tempfile
 
-    path = Path(path)
+    from ..solution import default_file_mode
+
     cols = _columns(solutions)
+    if str(path) == "-":
+        return _write_csv(store, sys.stdout, cols, solutions)
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.resolve().parent))
-    n = 0
     try:
         with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh, lineterminator="\n")
-            w.writerow(cols)
-            for row in store.rows(solutions=solutions):
-                w.writerow(["" if row[c] is None else row[c] for c in cols])
-                n += 1
+            n = _write_csv(store, fh, cols, solutions)
+        os.chmod(tmp, default_file_mode())  # mkstemp's 0600 would hide the export from the group
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    return n
+
+
+def _write_csv(store, fh, cols: list[str], solutions: bool) -> int:
+    w = csv.writer(fh, lineterminator="\n")
+    w.writerow(cols)
+    n = 0
+    for row in store.rows(solutions=solutions):
+        w.writerow(["" if row[c] is None else (int(row[c]) if isinstance(row[c], bool) else row[c])
+                    for c in cols])
+        n += 1
     return n
 
 
@@ -68,7 +81,8 @@ def to_parquet(store, path: str | Path, *, solutions: bool = False) -> int:
     path = Path(path)
     cols = _columns(solutions)
     kinds = dict(COLUMNS)
-    schema = pa.schema([(c, getattr(pa, _TYPES[kinds[c].split()[0]])()) for c in cols])
+    schema = pa.schema([(c, pa.bool_() if c in BOOL_COLUMNS else getattr(pa, _TYPES[kinds[c].split()[0]])())
+                        for c in cols])
     tmp = path.with_name(f".{path.name}.tmp")
     n = 0
     try:

@@ -365,7 +365,10 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
     arrives (the caller closes ``executor``; use it as a context manager). ``on_event(kind, row)``: kind in {"skip", "submit", "result"}. Returns counts.
 
     Resume rule: a case with a row in the store is skipped; with ``retry_failed`` only
-    verified rows are skipped and the others solved again. ``force``: solve every case again,
+    verified rows are skipped and the others solved again. Each case is claimed in the store
+    before it is submitted (:meth:`Store.claim`): when another run on the same store holds
+    it, the rest of its chain is left to that run (counted as ``elsewhere``), so two surveys
+    on one store split the work instead of solving every case twice. ``force``: solve every case again,
     keeping a stored verified result unless the new one is a verified, shorter flight (and
     warm-starting the chain's next case from whichever is kept).
     """
@@ -377,18 +380,29 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
     stats = collections.Counter()
     emit = on_event or (lambda kind, row: None)
 
+    def solved(status):
+        return not force and status is not None and (status == "verified" or not retry_failed)
+
     def advance(state: _Active) -> None:
         while state.i < len(state.cases):
             case = state.cases[state.i]
             key = case.key()
-            status = None if force else store.status(key)
-            if status is not None and (status == "verified" or not retry_failed):
+            status, verdict = store.claim(key, solved=solved)
+            if verdict == "solved":
                 stats["skipped"] += 1
                 if status == "verified":
                     state.warm_key, state.warm_json = key, None
                 emit("skip", {"case_key": key, "status": status})
                 state.i += 1
                 continue
+            if verdict == "taken":
+                # Another run on this store is solving this chain (a chain goes in order):
+                # leave the rest of it to that run and take another chain.
+                for rest in state.cases[state.i:]:
+                    stats["elsewhere"] += 1
+                    emit("skip", {"case_key": rest.key(), "status": "elsewhere"})
+                state.i = len(state.cases)
+                return
             warm = state.warm_json
             if warm is None and state.warm_key is not None:
                 warm = store.solution_json(state.warm_key)

@@ -15,7 +15,9 @@ solution JSON (:meth:`esail.Solution.to_json`, NULL for a case that raised).
 from __future__ import annotations
 
 import datetime as _dt
+import os
 import sqlite3
+import time
 from pathlib import Path
 
 from .. import __version__
@@ -58,70 +60,225 @@ COLUMNS = [
     ("solution_json", "TEXT"),
 ]
 SUMMARY_COLUMNS = [c for c, _ in COLUMNS if c != "solution_json"]
+BOOL_COLUMNS = ("converged", "verified")
+"""Stored as SQLite's 0/1, read back as Python booleans (so JSON output says true/false)."""
+
+
+APPLICATION_ID = 0x45534C31
+"""``PRAGMA application_id`` of an esail store ("ESL1"): what tells our stores from any other
+SQLite file before anything is written to it. Stores made before the marker existed carry 0 and
+a ``created_by`` row "esail ..." in ``meta``; they are accepted and marked on their first write."""
+
+TABLES = {"meta": ["key", "value"], "results": [c for c, _ in COLUMNS],
+          "claims": ["case_key", "owner", "expires_unix"]}
+"""The exact tables (and their columns) of a store; ``claims`` is added to older stores."""
+
+LEASE_S = 3600.0
+"""How long a claim on a case holds (seconds) without news from its owner. Every result an
+owner records renews all its claims, so only a survey that stops recording (killed, or stuck on
+one case for this long) loses them; a claim whose owner process is gone on this host is taken
+over at once."""
+
+SQLITE_HEADER = b"SQLite format 3\x00"
 
 
 class StoreError(InputError):
-    """The store cannot be used: missing directory, not an esail store, another schema version."""
+    """The store cannot be used: missing directory, not an esail store, another schema
+    version, damaged, or not writable."""
 
 
 class Store:
     """A result store at ``path`` (``":memory:"`` for a throw-away one).
 
-    ``create``: make the file if it does not exist (its directory must exist); with
-    ``create=False`` a missing file is an error (export, summary).
+    ``create``: make the file if it does not exist (its directory must exist) and open it for
+    writing (solving commands); with ``create=False`` a missing file is an error and the store
+    is only read (export, summary): nothing in the file is changed.
+
+    A file that is not an esail store, or is damaged, is refused before anything is written
+    to it; a store that cannot be written is refused before any case is solved.
     """
 
     def __init__(self, path: str | Path, *, create: bool = True, name: str = "--store"):
+        import secrets
+        import socket
+
         self.path = str(path)
         self.name = name
+        self.writable = create
+        self.owner = f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(4)}"
         self.db = None
         check_path(self.path, create=create, name=name)
+        self._check_header()
         try:
             self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
             self.db.row_factory = sqlite3.Row
             self._init()
+        except sqlite3.OperationalError as exc:
+            self.close()
+            raise StoreError(f"{name} {self.path}: cannot use the store ({exc}); check that the file "
+                             "and its directory can be read and written.") from None
         except sqlite3.DatabaseError as exc:
             self.close()
-            raise StoreError(f"{name} {self.path}: not an esail result store ({exc}).") from None
+            raise StoreError(f"{name} {self.path}: damaged or not an esail result store ({exc}); "
+                             "choose another path (or restore the store from a copy).") from None
+        except BaseException:
+            self.close()
+            raise
+
+    def _check_header(self):
+        if self.path == ":memory:" or not Path(self.path).is_file():
+            return
+        try:
+            with open(self.path, "rb") as fh:
+                head = fh.read(len(SQLITE_HEADER))
+        except OSError as exc:
+            raise StoreError(f"{self.name} {self.path}: cannot read it ({exc.strerror or exc}).") from None
+        if head and head != SQLITE_HEADER:
+            raise StoreError(f"{self.name} {self.path}: not an esail result store (not an SQLite "
+                             "file); choose another path.")
 
     def _init(self):
         db = self.db
         tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if not tables:
-            db.execute("PRAGMA journal_mode=WAL")
-            db.execute("BEGIN IMMEDIATE")
-            db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
-            db.execute(f"CREATE TABLE results ({', '.join(f'{c} {t}' for c, t in COLUMNS)})")
-            db.execute("CREATE INDEX results_target ON results (target, ac_mm_s2, status)")
-            now = _utc_now()
-            db.executemany("INSERT INTO meta VALUES (?, ?)", [
-                ("schema_version", str(SCHEMA_VERSION)), ("created_by", f"esail {__version__}"),
-                ("created_utc", now)])
-            db.execute("COMMIT")
-        elif "meta" not in tables or "results" not in tables:
-            raise StoreError(f"{self.name} {self.path}: an SQLite file but not an esail result store "
-                             f"(tables {sorted(tables)}); choose another path.")
+            if not self.writable:
+                raise StoreError(f"{self.name} {self.path}: an empty SQLite file, not an esail result store.")
+            self._create()
         else:
-            row = db.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
-            version = None if row is None else row[0]
-            if version != str(SCHEMA_VERSION):
-                made = db.execute("SELECT value FROM meta WHERE key='created_by'").fetchone()
-                raise StoreError(
-                    f"{self.name} {self.path}: store schema version {version}"
-                    f"{' (written by ' + made[0] + ')' if made else ''}, but esail {__version__} "
-                    f"reads version {SCHEMA_VERSION}; open it with the esail version that wrote it "
-                    "(e.g. to export it), or start a new store."
-                )
-            db.execute("PRAGMA journal_mode=WAL")
-        db.execute("PRAGMA synchronous=NORMAL")
+            self._check_ours(tables)
+            if self.writable:
+                self._check_writable()
+                db.execute("CREATE TABLE IF NOT EXISTS claims (case_key TEXT PRIMARY KEY, owner TEXT, "
+                           "expires_unix REAL)")
+                db.execute("PRAGMA journal_mode=WAL")
+        if self.writable:
+            db.execute("PRAGMA synchronous=NORMAL")
+
+    def _create(self):
+        db = self.db
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("BEGIN IMMEDIATE")
+        db.execute(f"PRAGMA application_id={APPLICATION_ID}")
+        db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT)")
+        db.execute(f"CREATE TABLE results ({', '.join(f'{c} {t}' for c, t in COLUMNS)})")
+        db.execute("CREATE TABLE claims (case_key TEXT PRIMARY KEY, owner TEXT, expires_unix REAL)")
+        db.execute("CREATE INDEX results_target ON results (target, ac_mm_s2, status)")
+        now = _utc_now()
+        db.executemany("INSERT INTO meta VALUES (?, ?)", [
+            ("schema_version", str(SCHEMA_VERSION)), ("created_by", f"esail {__version__}"),
+            ("created_utc", now)])
+        db.execute("COMMIT")
+
+    def _check_ours(self, tables: set) -> None:
+        """Refuse, reading only, a file that is not an esail store of this schema or is damaged."""
+        db = self.db
+        where = f"{self.name} {self.path}"
+        foreign = StoreError(f"{where}: an SQLite file but not an esail result store (tables "
+                             f"{sorted(tables)}); choose another path.")
+        app_id = db.execute("PRAGMA application_id").fetchone()[0]
+        meta = {}
+        if "meta" in tables and _columns(db, "meta") == TABLES["meta"]:
+            meta = {k: v for k, v in db.execute("SELECT key, value FROM meta")}
+        legacy = app_id == 0 and str(meta.get("created_by", "")).startswith("esail ")
+        if app_id != APPLICATION_ID and not legacy:
+            raise foreign
+        version = meta.get("schema_version")
+        if version != str(SCHEMA_VERSION):
+            made = meta.get("created_by")
+            raise StoreError(
+                f"{where}: store schema version {version}"
+                f"{' (written by ' + made + ')' if made else ''}, but esail {__version__} "
+                f"reads version {SCHEMA_VERSION}; open it with the esail version that wrote it "
+                "(e.g. to export it), or start a new store."
+            )
+        wrong = sorted(t for t in tables - {"sqlite_sequence"}
+                       if t not in TABLES or _columns(db, t) != TABLES[t])
+        missing = sorted({"meta", "results"} - tables)
+        if wrong or missing:
+            raise StoreError(f"{where}: an esail store whose tables do not match schema version "
+                             f"{SCHEMA_VERSION} (unexpected {wrong or 'none'}, missing {missing or 'none'}); "
+                             "choose another path.")
+        problems = [r[0] for r in db.execute("PRAGMA quick_check(3)")]
+        if problems != ["ok"]:
+            raise StoreError(f"{where}: the store is damaged (SQLite quick_check: {'; '.join(problems)}); "
+                             "restore it from a copy, or export what is readable and start a new store.")
+
+    def _check_writable(self) -> None:
+        """A real write (permission bits do not bind root; a read-only file or directory only
+        shows when SQLite tries), so a store that would lose its results is refused before
+        any case is solved. Marks a store made before the application id existed."""
+        if self.path != ":memory:":
+            probe_dir(Path(self.path).resolve().parent, self.name, self.path)
+        db = self.db
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            db.execute("INSERT OR REPLACE INTO meta VALUES ('opened_utc', ?)", (_utc_now(),))
+            if db.execute("PRAGMA application_id").fetchone()[0] != APPLICATION_ID:
+                db.execute(f"PRAGMA application_id={APPLICATION_ID}")
+            db.execute("COMMIT")
+        except sqlite3.OperationalError as exc:
+            if db.in_transaction:
+                db.execute("ROLLBACK")
+            raise StoreError(f"{self.name} {self.path}: cannot write to the store ({exc}); make the "
+                             "file and its directory writable, or choose another path.") from None
+
+    # -------------------------------------------------------------- claims
+    def claim(self, key: str, *, solved=lambda status: status is not None,
+              lease_s: float = LEASE_S) -> tuple[str | None, str]:
+        """Take the case ``key`` for this store's owner, in one transaction, so that two
+        surveys on one store split the work. Returns (stored status, verdict) with verdict
+        "solved" (``solved(status)`` is true: nothing to do), "taken" (another live owner holds
+        an unexpired claim) or "claimed"."""
+        db = self.db
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            row = db.execute("SELECT status FROM results WHERE case_key=?", (key,)).fetchone()
+            status = None if row is None else row[0]
+            if solved(status):
+                verdict = "solved"
+            else:
+                held = db.execute("SELECT owner, expires_unix FROM claims WHERE case_key=?", (key,)).fetchone()
+                now = time.time()
+                if held is not None and held[0] != self.owner and held[1] > now and _owner_alive(held[0]):
+                    verdict = "taken"
+                else:
+                    db.execute("INSERT OR REPLACE INTO claims VALUES (?, ?, ?)", (key, self.owner, now + lease_s))
+                    verdict = "claimed"
+            db.execute("COMMIT")
+        except BaseException:
+            if db.in_transaction:
+                db.execute("ROLLBACK")
+            raise
+        return status, verdict
+
+    def release(self) -> None:
+        """Drop every claim this owner holds (an interrupted survey leaves nothing held)."""
+        if self.db is not None and self.writable:
+            self.db.execute("DELETE FROM claims WHERE owner=?", (self.owner,))
 
     # -------------------------------------------------------------- writing (parent only)
     def record(self, result: dict, *, keep_better: bool = False) -> bool:
-        """Insert or replace one case's result in one transaction; ``attempts`` counts runs.
+        """Insert or replace one case's result, release its claim and renew this owner's other
+        claims, in one transaction; ``attempts`` counts runs.
 
         ``keep_better``: a verified row is only replaced by a verified, shorter flight.
         Returns whether the row was written.
         """
+        db = self.db
+        key = result["case_key"]
+        db.execute("BEGIN IMMEDIATE")
+        try:
+            written = self._upsert(result, keep_better)
+            db.execute("DELETE FROM claims WHERE case_key=? AND owner=?", (key, self.owner))
+            db.execute("UPDATE claims SET expires_unix=? WHERE owner=?", (time.time() + LEASE_S, self.owner))
+            db.execute("COMMIT")
+        except BaseException:
+            if db.in_transaction:
+                db.execute("ROLLBACK")
+            raise
+        return written
+
+    def _upsert(self, result: dict, keep_better: bool) -> bool:
         if keep_better:
             old = self.db.execute("SELECT status, tf_days FROM results WHERE case_key=?",
                                   (result["case_key"],)).fetchone()
@@ -136,7 +293,7 @@ class Store:
         sql = (f"INSERT INTO results ({', '.join(names)}, attempts) "
                f"VALUES ({', '.join('?' * len(names))}, 1) "
                f"ON CONFLICT(case_key) DO UPDATE SET {sets}, attempts=results.attempts + 1")
-        self.db.execute(sql, [row[c] for c in names])  # autocommit: one transaction
+        self.db.execute(sql, [row[c] for c in names])
         return True
 
     # -------------------------------------------------------------- reading
@@ -151,14 +308,14 @@ class Store:
     def row(self, key: str) -> dict | None:
         cur = self.db.execute(f"SELECT {', '.join(SUMMARY_COLUMNS)} FROM results WHERE case_key=?", (key,))
         r = cur.fetchone()
-        return None if r is None else dict(r)
+        return None if r is None else _typed(r)
 
     def rows(self, where: str = "", params=(), *, solutions: bool = False, order: str = "departure, target, ac_mm_s2, method, depart_et, case_key"):
         """Iterate rows as dicts (a cursor: memory stays flat for any store size)."""
         cols = SUMMARY_COLUMNS + (["solution_json"] if solutions else [])
         sql = f"SELECT {', '.join(cols)} FROM results {('WHERE ' + where) if where else ''} ORDER BY {order}"
         for r in self.db.execute(sql, params):
-            yield dict(r)
+            yield _typed(r)
 
     def counts(self) -> dict:
         out = {s: 0 for s in STATUSES}
@@ -194,8 +351,13 @@ class Store:
     def close(self):
         db = getattr(self, "db", None)
         if db is not None:
-            db.close()
-            self.db = None
+            try:
+                self.release()
+            except sqlite3.Error:
+                pass  # closing must not hide the error that got us here
+            finally:
+                db.close()
+                self.db = None
 
     def __enter__(self):
         return self
@@ -205,20 +367,69 @@ class Store:
 
 
 def check_path(path: str, *, create: bool = True, name: str = "--store") -> None:
-    """Raise :class:`StoreError` if ``path`` cannot hold a store (checked before anything runs)."""
+    """Raise :class:`StoreError` if ``path`` cannot hold a store (checked before anything
+    runs). ``create``: the store may be made, and will be written, so its directory must take
+    new files (SQLite's journal lives beside the store)."""
     if str(path) == ":memory:":
         return
     p = Path(path)
     if p.is_dir():
         raise StoreError(f"{name} {path}: is a directory; give a file path such as {p / 'results.sqlite'}.")
+    parent = p.resolve().parent
     if not p.exists():
         if not create:
             raise StoreError(f"{name} {path}: no such store.")
-        if not p.resolve().parent.is_dir():
+        if not parent.is_dir():
             raise StoreError(
-                f"{name} {path}: the directory {p.resolve().parent} does not exist; "
+                f"{name} {path}: the directory {parent} does not exist; "
                 "create it first or choose another path."
             )
+    if create:
+        probe_dir(parent, name, path)
+
+
+def probe_dir(directory: Path, name: str, path: str) -> None:
+    """Create and delete a file in ``directory``: the only test of writability that holds for
+    root too."""
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".esail-probe-", dir=str(directory))
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise StoreError(f"{name} {path}: cannot create files in {directory} ({exc.strerror or exc}); "
+                         "choose a writable directory.") from None
+
+
+def _typed(row) -> dict:
+    out = dict(row)
+    for c in BOOL_COLUMNS:
+        if out.get(c) is not None:
+            out[c] = bool(out[c])
+    return out
+
+
+def _columns(db, table: str) -> list[str]:
+    return [r[1] for r in db.execute(f"PRAGMA table_info({table})")]
+
+
+def _owner_alive(owner: str) -> bool:
+    """Whether the survey that holds a claim may still be running: False only when it ran on
+    this host and its process is gone (elsewhere, the lease decides)."""
+    import socket
+
+    host, _, rest = owner.partition(":")
+    pid = rest.split(":", 1)[0]
+    if host != socket.gethostname() or not pid.isdigit():
+        return True
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
 
 
 def _utc_now() -> str:
