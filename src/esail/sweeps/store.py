@@ -110,9 +110,13 @@ class Store:
         check_path(self.path, create=create, name=name)
         self._check_header()
         try:
-            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
-            self.db.row_factory = sqlite3.Row
-            self._init()
+            try:
+                self._connect(readonly_directory=False)
+            except sqlite3.OperationalError:
+                if not self._readable_in_place():
+                    raise
+                self.close()
+                self._connect(readonly_directory=True)
         except sqlite3.OperationalError as exc:
             self.close()
             raise StoreError(f"{name} {self.path}: cannot use the store ({exc}); check that the file "
@@ -124,6 +128,32 @@ class Store:
         except BaseException:
             self.close()
             raise
+
+    def _connect(self, *, readonly_directory: bool) -> None:
+        if readonly_directory:
+            # SQLite cannot make the WAL index (-shm) in a read-only directory; with no -wal
+            # file beside the store every committed row is in the file itself and no one can
+            # be writing, so reading it as immutable sees all of it.
+            from urllib.parse import quote
+
+            uri = f"file:{quote(str(Path(self.path).resolve()))}?mode=ro&immutable=1"
+            self.db = sqlite3.connect(uri, uri=True, isolation_level=None)
+        else:
+            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+        self.db.row_factory = sqlite3.Row
+        self._init()
+
+    def _readable_in_place(self) -> bool:
+        """Whether a store that cannot be opened normally can be read as an immutable file: a
+        read (not a write) of a store in a directory that takes no new files."""
+        if self.writable or self.path == ":memory:":
+            return False
+        folder = Path(self.path).resolve().parent
+        try:
+            probe_dir(folder, self.name, self.path)
+            return False  # the directory is writable: the failure is something else
+        except StoreError:
+            return not Path(self.path + "-wal").exists()
 
     def _check_header(self):
         if self.path == ":memory:" or not Path(self.path).is_file():
