@@ -199,3 +199,25 @@ def test_existing_solution_json_that_is_no_solution_is_refused_before_solving(tm
 
     with pytest.raises(InputError, match="not an esail solution"):
         check_out_dir(tmp_path)
+
+
+def test_png_is_rendered_before_any_file_appears(tmp_path):
+    """A kill during the slow render must not leave a 0-byte hidden temporary PNG behind."""
+    pytest.importorskip("matplotlib")
+    from matplotlib.figure import Figure
+
+    from esail.plots.figures import save_png
+
+    seen = []
+
+    class Watched(Figure):
+        def savefig(self, *args, **kwargs):
+            seen.append(sorted(p.name for p in tmp_path.iterdir()))
+            return super().savefig(*args, **kwargs)
+
+    fig = Watched()
+    fig.add_subplot().plot([0, 1], [1, 0])
+    path = save_png(fig, tmp_path / "line.png", dpi=30)
+    assert seen == [[]]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["line.png"]
+    assert (tmp_path / "line.png").read_bytes().startswith(b"\x89PNG") and path == str(tmp_path / "line.png")

@@ -411,10 +411,18 @@ def _alive(pid: int) -> bool:
 
 def atomic_write(path: Path, text: str) -> None:
     """Write text to path via a temporary file and a rename, so no reader sees half a file."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` via a hidden temporary file beside it and a rename. Render
+    first, then call this: the temporary file then lives only while the bytes are copied, so
+    a kill can hardly leave one behind (and never a 0-byte one from a slow render)."""
+    path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
     try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
         os.chmod(tmp, default_file_mode())  # mkstemp's 0600 would hide results from the group
         os.replace(tmp, path)
     except BaseException:

@@ -13,13 +13,10 @@ the local RTN frame.
 from __future__ import annotations
 
 import datetime as _dt
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from ..solution import default_file_mode
 from .data import PlotData, bubble_outline, from_solution, used_accelerations
 
 FIGSIZE = (7.0, 5.0)
@@ -418,18 +415,15 @@ def degree_study(degree, tf_days=None, solve_time_s=None, *, verified=None,
 
 # ------------------------------------------------------------------ writing
 def save_png(fig, path, dpi: int = 150) -> str:
-    """Write ``fig`` as PNG at ``path`` atomically (temporary file, then rename)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=str(path.parent))
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, format="png")
-        os.chmod(tmp, default_file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``fig`` as PNG at ``path`` atomically: rendered in memory first (the slow part),
+    then a temporary file and a rename."""
+    import io
+
+    from ..solution import atomic_write_bytes
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, format="png")
+    atomic_write_bytes(Path(path), buf.getvalue())
     return str(path)
 
 
