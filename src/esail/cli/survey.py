@@ -50,7 +50,7 @@ def run(
     """Solve every (target, date, a_c) case not yet in the store, writing each as it finishes.
 
     Re-running the same command resumes: finished cases are skipped (failed ones are retried
-    only with --retry-failed). Exit codes: 0 every case finished (failed ones included, see
+    only with --retry-failed). Runs sharing one store split its cases. Exit codes: 0 every case finished (failed ones included, see
     the counts), 2 bad input, 130 interrupted.
     """
     from ..errors import InputError
@@ -100,7 +100,9 @@ def run(
 
     console().print(
         f"solved {stats.get('finished', 0)} cases in {wall:.1f} s ({out['cases_per_s'] or 0:.2f} cases/s), "
-        f"skipped {stats.get('skipped', 0)} already stored; store now: {counts['verified']} verified, "
+        f"skipped {stats.get('skipped', 0)} already stored"
+        + (f", left {stats['elsewhere']} to another run on this store" if stats.get("elsewhere") else "")
+        + f"; store now: {counts['verified']} verified, "
         f"{counts['unverified']} unverified, {counts['not_converged']} not converged, {counts['error']} errors "
         f"of {counts['total']}.")
 

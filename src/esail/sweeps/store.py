@@ -9,7 +9,13 @@ cut, never consistency.
 
 Schema (``schema_version`` in table ``meta``, see docs/sweeps.md): table ``results`` with
 summary columns in user units (dates TDB, days, mm/s^2, km, m/s, seconds) and the full
-solution JSON (:meth:`esail.Solution.to_json`, NULL for a case that raised).
+solution JSON (:meth:`esail.Solution.to_json`, NULL for a case that raised); table ``claims``,
+the cases runs sharing the store are solving now (:meth:`Store.claim`).
+
+Before anything is written, a file is checked to be an esail store (``PRAGMA application_id``),
+of this schema, and undamaged (``PRAGMA quick_check``); a store to be written is then proven
+writable by a real write. Anything else is a one-line :class:`StoreError`, and the file is
+left as it was.
 """
 
 from __future__ import annotations
@@ -171,8 +177,11 @@ class Store:
         db = self.db
         tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if not tables:
-            if not self.writable:
-                raise StoreError(f"{self.name} {self.path}: an empty SQLite file, not an esail result store.")
+            app_id = db.execute("PRAGMA application_id").fetchone()[0]
+            if not self.writable or app_id not in (0, APPLICATION_ID):
+                raise StoreError(f"{self.name} {self.path}: an SQLite file without tables"
+                                 f"{'' if app_id in (0, APPLICATION_ID) else f' (application id {app_id:#x})'}, "
+                                 "not an esail result store; choose another path.")
             self._create()
         else:
             self._check_ours(tables)
