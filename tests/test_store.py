@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from esail.cli.app import app
 from esail.sweeps import store as store_mod
 from esail.sweeps.cases import Case
-from esail.sweeps.store import Store, StoreError
+from esail.sweeps.store import Store
 
 from test_save import read_only
 
@@ -105,8 +105,19 @@ def test_a_store_without_its_marker_but_written_by_esail_is_still_ours(tmp_path)
 
 
 # ---------------------------------------------------------------------- read-only stores
+@pytest.fixture()
+def no_solving(monkeypatch):
+    """Fail the test if any case reaches a solver."""
+    from esail.sweeps import runner as runner_mod
+
+    def solve_case(*args, **kwargs):
+        raise AssertionError("a case was solved: the input should have been refused first")
+
+    monkeypatch.setattr(runner_mod, "solve_case", solve_case)
+
+
 @pytest.mark.parametrize("what", ["file", "directory"])
-def test_read_only_store_is_refused_before_solving(tmp_path, what):
+def test_read_only_store_is_refused_before_solving(tmp_path, what, no_solving):
     folder = tmp_path / "d"
     folder.mkdir()
     path = folder / "s.sqlite"
@@ -114,10 +125,8 @@ def test_read_only_store_is_refused_before_solving(tmp_path, what):
         st.record(_row("a"))
     before = path.read_bytes()
     with read_only(path if what == "file" else folder):
-        t0 = time.perf_counter()
         res = runner.invoke(app, ONE_CASE + ["--store", str(path), "--json"])
         _one_line_error(res, str(path), "cannot")
-        assert time.perf_counter() - t0 < 5.0  # refused, not solved
         res = runner.invoke(app, ["survey", "summary", str(path), "--json"])
         assert res.exit_code == 0 and json.loads(res.output)["counts"]["verified"] == 1
     assert path.read_bytes() == before
@@ -231,12 +240,10 @@ def test_rows_read_back_real_booleans(tmp_path):
         assert json.dumps(st.row("b")["converged"]) == "true"
 
 
-def test_window_past_the_ephemeris_is_refused_before_solving(tmp_path):
-    t0 = time.perf_counter()
+def test_window_past_the_ephemeris_is_refused_before_solving(tmp_path, no_solving):
     res = runner.invoke(app, ["window", "earth", "mars", "--from", "2053-01-01", "--to", "2054-06-01",
                               "--step", "30", "--workers", "1", "--out", str(tmp_path / "w")])
     _one_line_error(res, "--to", "outside the ephemeris")
-    assert time.perf_counter() - t0 < 10.0
     res = runner.invoke(app, ["survey", "run", "--targets", "mars", "--from", "1890-01-01", "--to", "1900-01-01",
                               "--step", "100", "--workers", "1", "--store", str(tmp_path / "s.sqlite")])
     _one_line_error(res, "--from", "outside the ephemeris")
