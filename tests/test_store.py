@@ -5,7 +5,6 @@ import collections
 import csv
 import io
 import json
-import os
 import sqlite3
 import threading
 import time
@@ -213,14 +212,14 @@ def test_claims_of_a_killed_run_are_taken_over(tmp_path):
 
 
 # ---------------------------------------------------------------------- export and JSON
-def test_export_csv_to_stdout_and_with_the_umask_mode(tmp_path):
+def test_export_csv_to_stdout_and_with_the_umask_mode(tmp_path, monkeypatch):
     from esail.solution import default_file_mode
 
     path = tmp_path / "s.sqlite"
     with Store(path) as st:
         st.record(_row("a"))
         st.record(_row("b", "not_converged", None))
-    os.chdir(tmp_path)
+    monkeypatch.chdir(tmp_path)
     res = runner.invoke(app, ["survey", "export", str(path), "--csv", "-"])
     assert res.exit_code == 0, res.output
     assert not (tmp_path / "-").exists()
