@@ -112,6 +112,10 @@ def test_files_of_the_old_solution_that_the_new_one_lacks_are_removed(tmp_path):
     (tmp_path / "notes.txt").write_text("the user's own")
     _solution("verified").write(tmp_path)  # no plots, no report this time
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt", "solution.json", "trajectory.csv"]
+    from esail.plots.figures import SOLUTION_FIGURES
+    from esail.solution import LEGACY_FILES
+
+    assert {f"{n}.png" for n in SOLUTION_FIGURES} <= set(LEGACY_FILES)  # the list esail keeps by hand
     assert (tmp_path / "trajectory.csv").read_text() != "old"
     # With a manifest, exactly the files it names are the old solution's.
     saved = json.loads((tmp_path / "solution.json").read_text())
