@@ -45,16 +45,31 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
 
 
 def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
-    from ..errors import InputError
+    """:func:`esail.solution.check_out_dir`, and the same for ``best/`` inside it (where the
+    window writes its best solution) when that exists already."""
+    from ..solution import check_out_dir as check
 
-    if out is None:
-        return None
-    p = Path(out)
-    if p.exists() and not p.is_dir():
-        raise InputError(f"{name} {out}: exists and is not a directory.")
-    if not p.resolve().parent.is_dir():
-        raise InputError(f"{name} {out}: the parent directory {p.resolve().parent} does not exist.")
+    p = check(out, name=name)
+    if p is not None and (p / "best").exists():
+        check(p / "best", name=name)
     return p
+
+
+def check_dates(template, targets, dates, names=("--from", "--to")) -> None:
+    """Build the problems of the first and last date of each target now, so that a range that
+    leaves an ephemeris (or is otherwise invalid) is refused before anything is solved instead
+    of failing on every date of it."""
+    from ..epochs import et_to_iso
+    from ..errors import InputError
+    from ..sweeps.runner import build_problem
+
+    for target in targets:
+        for et, name, which in ((dates[0], names[0], "first"), (dates[-1], names[1], "last")):
+            try:
+                build_problem(template.replace(target=target, depart_et=float(et)))
+            except InputError as exc:
+                raise InputError(f"{name}: the {which} departure date, {et_to_iso(et, seconds=False)}, "
+                                 f"cannot be solved: {exc}") from exc
 
 
 def stderr_console():
