@@ -20,6 +20,8 @@ import socket
 import sys
 import time
 
+from .. import budget
+from ..budget import DEFAULT_MAX_TIME_S
 from ..errors import EsailError, InputError
 from .cases import Case
 
@@ -36,6 +38,11 @@ WARM_STALL_ITER = 60
 from the same start with another barrier setting (:meth:`esail.Direct.solve_from_solution`).
 Earth -> Mars 2028-2030, 217 warm-started dates: median 24 iterations, 90th percentile 42, 7
 above 60 (of which two took 190 and 365, and one stopped at 400 unconverged)."""
+
+CASE_MAX_TIME_S = DEFAULT_MAX_TIME_S
+"""Wall-time budget of one case (s), as ``esail transfer``'s default: a case that has not
+finished by then is stored with the best result it has (a failure that says it gave up), so
+one pathological date cannot stall a survey."""
 
 _ONE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -132,7 +139,8 @@ def solve_case(case: Case, warm_json: str | None = None, policy: str = "fallback
         problem = build_problem(case)
         method = build_method(case)
         warm = Solution.from_json(warm_json) if warm_json else None
-        sol, how = solve_with_policy(problem, method, warm, policy)
+        with budget.solving(max_time_s=CASE_MAX_TIME_S):
+            sol, how = solve_with_policy(problem, method, warm, policy)
         if _interrupted():
             raise KeyboardInterrupt
         row.update(solution_row(sol))
