@@ -84,3 +84,11 @@ def test_progress_printer_plain_lines(capsys):
     # Not a terminal: plain lines, iterations thinned to one a second.
     assert lines == ["[   0.0 s] direct: guess 1 of 3",
                      "[   1.5 s] direct: guess 1 of 3: iteration 9, infeasibility 1.0e-03"]
+
+
+def test_a_cut_short_search_says_it_gave_up_first(mars):
+    """The returned attempt's own status (say an earlier stage's) comes after the reason."""
+    with budget.solving(max_time_s=1e-6) as run:
+        run.expired()
+        sol = esail.Direct(candidates=1).solve(mars)
+    assert sol.solver_status.startswith("gave up after")

@@ -144,6 +144,16 @@ def call_solver(solver, monitor, bounds: dict, **args):
     return res
 
 
+def settle(sol):
+    """A method's final answer under the budget: a solve the budget cut short says so first,
+    whatever attempt its status came from (an earlier stage's "Infeasible_Problem_Detected"
+    would hide that the search was not finished)."""
+    run = current()
+    if run.exhausted and not sol.converged and not sol.solver_status.startswith("gave up"):
+        sol.solver_status = f"{run.gave_up_status()} (best attempt: {sol.solver_status})"
+    return sol
+
+
 def stopped_status(status: str) -> str:
     """IPOPT's status, or why the budget stopped it."""
     run = current()

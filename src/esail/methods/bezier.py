@@ -459,7 +459,7 @@ class Bezier:
     def solve(self, problem) -> Solution:
         """Best feasible shape over the revolution-count candidates, as a verified Solution."""
         with budget.solving():
-            return self._solve(problem)
+            return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()

@@ -99,7 +99,7 @@ class Direct:
     def solve(self, problem) -> Solution:
         """Solve the problem from automatic guesses; return the best verified solution."""
         with budget.solving():
-            return self._solve(problem)
+            return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
         sail = problem.sail

@@ -102,7 +102,7 @@ class Hybrid:
 
     def solve(self, problem) -> Solution:
         with budget.solving():
-            return self._solve(problem)
+            return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
         t0 = time.perf_counter()
