@@ -12,7 +12,7 @@ import typer
 
 from .. import __version__
 from ..budget import DEFAULT_MAX_TIME_S
-from ..methods import DEFAULT_METHOD  # esail.methods imports NumPy only (casadi stays lazy)
+from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
 from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)
     EXIT_BAD_INPUT, EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console,
     escape, handle_errors, print_json

@@ -6,8 +6,8 @@
   target's state a function of tf and the attainable set enforced and measured.
 * :class:`~esail.methods.hybrid.Hybrid`: Bezier first, then the direct method from its shape.
 
-``DEFAULT_METHOD`` is the one place that decides what ``esail.solve`` and ``esail transfer``
-use when no method is named.
+``DEFAULT_METHOD`` (kept in :mod:`esail.defaults`, which the CLI imports without NumPy)
+decides what ``esail.solve`` and ``esail transfer`` use when no method is named.
 """
 
 from __future__ import annotations
@@ -16,8 +16,9 @@ from .bezier import Bezier
 from .direct import Direct
 from .hybrid import Hybrid
 
+from ..defaults import DEFAULT_METHOD, METHOD_NAMES  # noqa: F401  (dependency-free: the CLI reads them)
+
 METHODS = {"direct": Direct, "bezier": Bezier, "hybrid": Hybrid}
-DEFAULT_METHOD = "hybrid"
 
 
 def make_method(name: str | None = None, **settings):
