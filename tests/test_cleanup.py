@@ -43,3 +43,33 @@ def test_default_method_has_one_source():
     assert esail.methods.DEFAULT_METHOD == esail.defaults.DEFAULT_METHOD
     assert tuple(esail.methods.METHODS) == esail.defaults.METHOD_NAMES
     assert f"Default: {esail.defaults.DEFAULT_METHOD}." in " ".join(run("transfer", "--help").output.split())
+
+
+# ----------------------------------------------------------------------------- point-to-point epochs
+def _point_to_point(sol):
+    from esail.problem import PointToPoint
+    from esail.solution import Solution
+
+    x = sol.x_nodes
+    p2p = PointToPoint(r0=x[0, :3], v0=x[0, 3:6], rf=x[-1, :3], vf=x[-1, 3:6],
+                       sail=sol.problem.sail, name="states")
+    return Solution(problem=p2p, method=sol.method, converged=True, solver_status="test",
+                    iterations=0, t_nodes=sol.t_nodes, x_nodes=sol.x_nodes, kappa=sol.kappa,
+                    pitch=sol.pitch, clock=sol.clock)
+
+
+def test_point_to_point_solution_json_has_no_placeholder_epochs(tmp_path):
+    from esail.solution import Solution
+
+    sol = _point_to_point(Solution.from_json(FIXTURE))
+    sol.write(tmp_path)
+    data = json.loads((tmp_path / "solution.json").read_text())
+    assert data["departure_tdb"] is None and data["arrival_tdb"] is None
+    assert "2000-01-01" not in json.dumps({k: data[k] for k in data if k != "raw"})
+    again = Solution.from_json(tmp_path / "solution.json")
+    assert again.tf_days == pytest.approx(sol.tf_days, abs=1e-9)
+    # a file written before (placeholder J2000 + 0 dates) still reads back
+    data["departure_tdb"], data["arrival_tdb"] = "2000-01-01T12:00:00", "2000-05-01T12:00:00"
+    assert Solution.from_dict(data).problem.kind == "point_to_point"
+    # a rendezvous keeps its dates
+    assert Solution.from_json(FIXTURE).to_dict()["departure_tdb"].startswith("2029-02-01")

@@ -129,8 +129,11 @@ class Solution:
 
     # ---------------------------------------------------------------- serialise
     def to_dict(self) -> dict:
+        """The solution.json document (docs/solution-schema.md). A point-to-point problem has
+        states but no epoch: its ``departure_tdb`` and ``arrival_tdb`` are None."""
         from .cli.common import _clean
 
+        dated = getattr(self.problem, "kind", None) != "point_to_point"
         return _clean({
             "schema_version": SCHEMA_VERSION,
             "esail_version": __version__,
@@ -144,8 +147,8 @@ class Solution:
             "tf_days": self.tf_days,
             "tf_years": self.tf_days / JULIAN_YEAR_DAYS,
             "sweep_revolutions": self.sweep_revolutions,
-            "departure_tdb": et_to_iso(self.departure_et),
-            "arrival_tdb": et_to_iso(self.arrival_et),
+            "departure_tdb": et_to_iso(self.departure_et) if dated else None,
+            "arrival_tdb": et_to_iso(self.arrival_et) if dated else None,
             "frame": "ECLIPJ2000",
             "units": {"t": "days from departure", "position": "km", "velocity": "km/s",
                       "angles": "degrees", "controls": "piecewise constant per segment, RTN frame"},

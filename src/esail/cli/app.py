@@ -285,11 +285,7 @@ def _plot_options(out, report: bool, no_plots: bool) -> bool:
 def _summary(sol, paths: dict) -> dict:
     """What ``transfer --json`` prints: the solution.json document (``Solution.to_dict``) plus
     "verdict" and "files", so that ``esail report`` reads it like a solution.json."""
-    d = sol.to_dict()
-    if not _has_epoch(sol.problem):
-        # A point-to-point problem has states but no epoch: to_dict's dates are J2000 + 0.
-        d["departure_tdb"] = d["arrival_tdb"] = None
-    return d | {"verdict": sol.verdict(), "files": paths}
+    return sol.to_dict() | {"verdict": sol.verdict(), "files": paths}
 
 
 def _has_epoch(problem) -> bool:
