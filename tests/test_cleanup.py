@@ -73,3 +73,47 @@ def test_point_to_point_solution_json_has_no_placeholder_epochs(tmp_path):
     assert Solution.from_dict(data).problem.kind == "point_to_point"
     # a rendezvous keeps its dates
     assert Solution.from_json(FIXTURE).to_dict()["departure_tdb"].startswith("2029-02-01")
+
+
+# ----------------------------------------------------------------------------- user strings through Rich
+MARKUP = "[/oops] [bold]Rock[/]"
+
+
+def _store_row(key, target="mars", status="verified", tf=500.0):
+    return {"case_key": key, "kind": "survey", "departure": "earth", "target": target,
+            "depart_tdb": "2029-01-01T00:00:00", "depart_et": 0.0, "ac_mm_s2": 1.0, "method": "direct",
+            "status": status, "converged": int(status in ("verified", "unverified")),
+            "verified": int(status == "verified"), "tf_days": tf,
+            "departure_tdb": "2029-01-01T00:00:00", "arrival_tdb": "2030-05-16T00:00:00"}
+
+
+def test_survey_summary_prints_target_names_as_text(tmp_path):
+    from esail.sweeps.store import Store
+
+    path = tmp_path / "[red]s.sqlite"
+    with Store(path) as st:
+        st.record(_store_row("k1", target=MARKUP))
+    res = run("survey", "summary", path)
+    assert res.exit_code == 0, res.output
+    assert "earth->[/oops] [bold]Rock[/]" in res.output
+    assert "[red]s.sqlite" in res.output
+
+
+def test_case_progress_prints_target_names_as_text(capsys):
+    from esail.cli.sweeping import CaseProgress
+
+    with CaseProgress(1, "survey") as prog:
+        prog.event("result", {"target": MARKUP, "depart_tdb": "2029-01-01T00:00:00",
+                              "ac_mm_s2": 1.0, "status": "verified", "tf_days": 500.0})
+    assert MARKUP in capsys.readouterr().err
+
+
+def test_report_prints_the_problem_name_as_text(tmp_path):
+    from esail.solution import Solution
+
+    sol = _point_to_point(Solution.from_json(FIXTURE))
+    sol.problem.name = MARKUP
+    sol.write(tmp_path)
+    res = run("report", tmp_path / "solution.json")
+    assert res.exit_code == 0, res.output
+    assert f"{MARKUP}: " in res.output

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from .common import console, handle_errors, print_json
+from .common import console, escape, handle_errors, print_json
 
 PLOTS_HINT = "install the plotting extra: pip install 'esail[plots]'"
 
@@ -76,6 +76,6 @@ def report(
         print_json(paths)
         return
     c = console()
-    c.print(f"[bold]{sol.problem.label()}[/]: {sol.tf_days:.2f} days; {sol.verdict()}")
+    c.print(f"[bold]{escape(sol.problem.label())}[/]: {sol.tf_days:.2f} days; {escape(sol.verdict())}")
     for name, path in paths.items():
-        c.print(f"  wrote {name}: {path}")
+        c.print(f"  wrote {escape(name)}: {escape(path)}")

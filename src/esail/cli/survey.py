@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from .common import handle_errors, print_json
+from .common import escape, handle_errors, print_json
 from .options import (
     AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, DateFrom, DateTo,
     Workers, Scheduler
@@ -81,8 +81,9 @@ def run(
     t0 = time.perf_counter()
     with Store(store_path) as store, open_executor(scheduler=scheduler, workers=workers) as ex:
         if not json_out:
-            sw.stderr_console().print(f"survey: {total} cases ({len(names)} targets x {len(dates)} dates "
-                                      f"x {len(acs)} a_c x {len(methods)} methods) on {ex.description}; store {store_path}")
+            sw.stderr_console().print(escape(f"survey: {total} cases ({len(names)} targets x {len(dates)} dates "
+                                             f"x {len(acs)} a_c x {len(methods)} methods) on {ex.description}; "
+                                             f"store {store_path}"))
         try:
             with sw.CaseProgress(total, "survey", quiet=json_out) as prog:
                 stats = run_chains(date_chains(tmpl.replace(kind="survey"), names, acs, dates, chain, methods),
@@ -164,13 +165,16 @@ def summary(
 
     from .common import console
 
-    table = Table(title=f"Best departure per target ({store_path}: {counts['total']} cases, {counts['verified']} verified)")
+    table = Table(title=escape(f"Best departure per target ({store_path}: {counts['total']} cases, "
+                               f"{counts['verified']} verified)"))
     for col in ("transfer", "a_c", "method", "departure", "tf (d)", "arrival", "verified"):
         table.add_column(col, no_wrap=True, justify="right" if col in ("a_c", "tf (d)", "verified") else "left")
     for r in best:
-        table.add_row(f"{r['departure']}->{r['target']}", f"{r['ac_mm_s2']:g}", r["method"],
-                      (r["departure_tdb"] or "-")[:10], "-" if r["tf_days"] is None else f"{r['tf_days']:.2f}",
-                      (r["arrival_tdb"] or "-")[:10], f"{r['verified']}/{r['cases']}")
-    table.caption = "a_c in mm/s^2, dates TDB; departures scanned: " + ", ".join(
-        sorted({f"{r['first_tdb'][:10]}..{r['last_tdb'][:10]}" for r in best}))
+        # departure and target come from the user's --targets or catalog file: never markup
+        table.add_row(*(escape(x) for x in (
+            f"{r['departure']}->{r['target']}", f"{r['ac_mm_s2']:g}", r["method"],
+            (r["departure_tdb"] or "-")[:10], "-" if r["tf_days"] is None else f"{r['tf_days']:.2f}",
+            (r["arrival_tdb"] or "-")[:10], f"{r['verified']}/{r['cases']}")))
+    table.caption = escape("a_c in mm/s^2, dates TDB; departures scanned: " + ", ".join(
+        sorted({f"{r['first_tdb'][:10]}..{r['last_tdb'][:10]}" for r in best})))
     console().print(table)

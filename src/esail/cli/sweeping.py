@@ -137,11 +137,14 @@ class CaseProgress:
         rate = self.done / max(now - self.t0, 1e-9)
         eta = (todo - self.done) / rate if rate > 0 else float("nan")
         tf = row.get("tf_days")
-        self.console.print(
+        from .common import escape
+
+        # the target is the user's name (a catalog file's), the "[n/m]" prefix is no markup
+        self.console.print(escape(
             f"[{self.done}/{todo}] {row.get('target')} {str(row.get('depart_tdb'))[:10]} "
             f"a_c {row.get('ac_mm_s2'):g}: {row.get('status')}"
             + (f", {tf:.1f} d" if tf is not None else "")
-            + f"  (failed {self.failed}, skipped {self.skipped}, ETA {_hms(eta)})", soft_wrap=True)
+            + f"  (failed {self.failed}, skipped {self.skipped}, ETA {_hms(eta)})"), soft_wrap=True)
 
 
 def _hms(seconds: float) -> str:
