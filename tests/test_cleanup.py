@@ -117,3 +117,23 @@ def test_report_prints_the_problem_name_as_text(tmp_path):
     res = run("report", tmp_path / "solution.json")
     assert res.exit_code == 0, res.output
     assert f"{MARKUP}: " in res.output
+
+
+# ----------------------------------------------------------------------------- unpropagatable orbit
+def test_an_orbit_kepler_cannot_propagate_is_bad_input_naming_the_file(tmp_path, monkeypatch):
+    import esail.ephemeris.kepler as kepler
+    from esail.errors import ConvergenceError
+
+    rock = tmp_path / "rock.toml"
+    rock.write_text('name = "Rock"\nnumber = 999001\na_au = 1.4\ne = 0.1\ni_deg = 3.0\n'
+                    'raan_deg = 10.0\nargp_deg = 20.0\nM_deg = 30.0\nepoch = "2030-01-01"\n')
+
+    def fails(mean_anomaly, e):
+        raise ConvergenceError(f"Kepler's equation left a residual of 0.1 rad for e={e!r}.")
+
+    monkeypatch.setattr(kepler, "solve_kepler", fails)
+    res = run("state", "rock", "2030-01-01", "--elements", rock, "--json")
+    assert res.exit_code == 2, res.output
+    assert json.loads(res.stdout)["error"]["kind"] == "input"
+    assert res.stderr.startswith("error: Kepler's equation") and f"--elements {rock}" in res.stderr
+    assert res.stderr.count("\n") == 1

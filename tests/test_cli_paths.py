@@ -226,14 +226,15 @@ def test_ctrl_c_exits_130(monkeypatch):
     assert res.stderr.startswith("interrupted") and "Traceback" not in res.output
 
 
-def test_esail_error_exits_2_and_convergence_error_1(monkeypatch):
+def test_esail_error_exits_2_and_convergence_error_too(monkeypatch):
     from esail.errors import ConvergenceError, InputError
 
     raising(monkeypatch, InputError("--thing 3: use 1 or 2."))
     res = run(*EM)
     assert (res.exit_code, res.stderr) == (2, "error: --thing 3: use 1 or 2.\n")
+    # only ephemeris code raises it: an orbit the user gave cannot be propagated
     raising(monkeypatch, ConvergenceError("Kepler's equation did not converge."))
-    assert run(*EM).exit_code == 1
+    assert run(*EM).exit_code == 2
 
 
 @pytest.mark.parametrize("exc, code, kind", [

@@ -79,9 +79,12 @@ def handle_errors(func):
     """Every command's exit path: one line on stderr (and, under ``--json``, a JSON error
     object on stdout) and the exit code of its kind.
 
-    esail's own errors exit 2 (bad input; a ConvergenceError, e.g. Kepler's equation, exits
-    1); Ctrl-C exits 130; anything else is a bug, exit 4, with the traceback only under
-    ``--debug``. Typer's own exits and usage errors pass through unchanged.
+    esail's own errors exit 2 (bad input). That includes a ConvergenceError: only the
+    ephemeris code raises one (Kepler's equation, the fit of a target's orbit), when the orbit
+    the user gave (--elements, --kernel) cannot be propagated; the solvers report not
+    converging in the Solution they return (exit 1). Ctrl-C exits 130; anything else is a
+    bug, exit 4, with the traceback only under ``--debug``. Typer's own exits and usage errors
+    pass through unchanged.
     """
 
     @functools.wraps(func)
@@ -97,7 +100,7 @@ def handle_errors(func):
             if _from_cli_framework(exc):
                 raise  # typer.Exit, Abort, BadParameter: deliberate exits with their own code
             if isinstance(exc, ConvergenceError):
-                _exit(EXIT_NOT_CONVERGED, "not_converged", str(exc), json_out)
+                _exit(EXIT_BAD_INPUT, "input", f"{exc}{_orbit_source()}", json_out)
             if isinstance(exc, EsailError):
                 _exit(EXIT_BAD_INPUT, "input", str(exc), json_out)
             message = (f"internal error in {_command_name(func)}: {type(exc).__name__}: {exc}"
@@ -123,6 +126,16 @@ def _exit(code: int, kind: str, message: str, json_out: bool, prefix: str = "err
 
 def _one_line(message: str) -> str:
     return " ".join(str(message).split())
+
+
+def _orbit_source() -> str:
+    """Which of the command's inputs defined the orbit that could not be propagated."""
+    ctx = _current_context()
+    params = ctx.params if ctx is not None else {}
+    for key, flag in (("elements", "--elements"), ("kernel", "--kernel"), ("problem_file", "--problem")):
+        if params.get(key):
+            return f" (the orbit from {flag} {params[key]}: check that file's orbit)"
+    return " (a target's orbit could not be propagated: check its elements)"
 
 
 def _from_cli_framework(exc: BaseException) -> bool:
