@@ -137,3 +137,65 @@ def test_an_orbit_kepler_cannot_propagate_is_bad_input_naming_the_file(tmp_path,
     assert json.loads(res.stdout)["error"]["kind"] == "input"
     assert res.stderr.startswith("error: Kepler's equation") and f"--elements {rock}" in res.stderr
     assert res.stderr.count("\n") == 1
+
+
+# ----------------------------------------------------------------------------- options that would be ignored
+@pytest.fixture
+def no_solving(monkeypatch):
+    """Refusals come before anything is solved: a solve or a sweep fails the test."""
+    import esail.sweeps.runner as runner
+    from esail.methods import Bezier, Direct, Hybrid
+
+    def solved(*args, **kwargs):
+        raise AssertionError("solved although the options should have been refused")
+
+    for cls in (Bezier, Direct, Hybrid):
+        monkeypatch.setattr(cls, "solve", solved)
+    monkeypatch.setattr(runner, "open_executor", solved)
+
+
+@pytest.mark.parametrize("extra, flags", [
+    (["--ac", "1"], "--ac"),  # the default's value, given explicitly, is refused too
+    (["--throttle", "on"], "--throttle"),
+    (["--sail", "photon"], "--sail"),
+    (["--alpha-max", "60", "--ac", "0.5"], "--ac, --alpha-max"),
+])
+def test_transfer_problem_file_refuses_sail_options(tmp_path, no_solving, extra, flags):
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps({"r0": [1, 0, 0], "v0": [0, 1, 0], "rf": [0, 1.5, 0], "vf": [-0.8, 0, 0],
+                             "ac_mm_s2": 2.0}))
+    res = run("transfer", "--problem", f, *extra)
+    assert res.exit_code == 2, res.output
+    assert res.stderr.startswith(f"error: {flags} beside --problem FILE: the file's sail keys")
+    assert res.stderr.count("\n") == 1
+
+
+WINDOW = ("window", "earth", "mars", "--from", "2029-01-01", "--to", "2029-01-21")
+SURVEY = ("survey", "run", "--targets", "mars", "--from", "2029-01-01", "--to", "2029-01-21",
+          "--step", "10")
+STUDY = ("study", "ac", "earth", "mars", "--depart", "2029-02-01", "--ac", "0.9,1")
+
+
+@pytest.mark.parametrize("args, word", [
+    ([*WINDOW, "--method", "bezier", "--segments", "40"], "--segments with --method bezier"),
+    ([*WINDOW, "--method", "bezier", "--chain", "2"], "--chain with --method bezier"),
+    ([*WINDOW, "--retry-failed"], "--retry-failed re-solves"),
+    ([*WINDOW, "--scheduler", "tcp://127.0.0.1:1", "--workers", "1"], "--workers sizes a local cluster"),
+    ([*SURVEY, "--method", "bezier", "--candidates", "2", "--max-iter", "100"],
+     "--candidates, --max-iter with --method bezier"),
+    ([*SURVEY, "--method", "bezier", "--chain", "12"], "--chain with --method bezier"),
+    ([*SURVEY, "--scheduler", "tcp://127.0.0.1:1", "--workers", "1"], "--workers sizes a local cluster"),
+    ([*STUDY, "--method", "bezier", "--segments", "40"], "--segments with --method bezier"),
+    ([*STUDY, "--scheduler", "tcp://127.0.0.1:1", "--workers", "1"], "--workers sizes a local cluster"),
+])
+def test_sweeps_refuse_options_no_case_would_use(tmp_path, no_solving, monkeypatch, args, word):
+    if args[0] == "survey":
+        args = [*args, "--store", tmp_path / "s.sqlite"]
+    res = run(*args)
+    assert res.exit_code == 2, res.output
+    assert word in res.stderr and res.stderr.count("\n") == 1
+
+
+def test_survey_bezier_options_apply_when_another_method_uses_them(tmp_path, no_solving):
+    res = run(*SURVEY, "--method", "bezier,direct", "--segments", "40", "--store", tmp_path / "s.sqlite")
+    assert res.exit_code == 4 and "solved although" in res.stderr  # accepted: it reached the sweep

@@ -15,7 +15,7 @@ from ..budget import DEFAULT_MAX_TIME_S
 from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
 from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)
     EXIT_BAD_INPUT, EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console,
-    escape, handle_errors, print_json
+    escape, given_options, handle_errors, print_json
 )
 from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
 
@@ -217,6 +217,11 @@ def transfer(
         if departure or target or depart or depart_between or kernel or elements or max_days is not None:
             raise InputError("--problem FILE replaces DEPARTURE TARGET --depart, --depart-between, "
                              "--kernel, --elements and --max-days (the file holds them): give one or the other.")
+        sail_flags = given_options("ac", "throttle", "alpha_max", "kind")
+        if sail_flags:
+            raise InputError(f"{', '.join(sail_flags)} beside --problem FILE: the file's sail keys (sail, "
+                             "ac_mm_s2, throttle, alpha_max_deg) are used; drop "
+                             f"{'it' if len(sail_flags) == 1 else 'them'} and set the key in the file.")
         problem = PointToPoint.from_file(problem_file)
     else:
         if not (departure and target):

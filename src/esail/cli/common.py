@@ -128,6 +128,24 @@ def _one_line(message: str) -> str:
     return " ".join(str(message).split())
 
 
+def given_options(*params: str) -> list[str]:
+    """The options among ``params`` (parameter names, e.g. ``"alpha_max"``) that the user gave
+    on the command line or through the environment, as flags (``"--alpha-max"``): an option
+    left at its default is not "given" even when the default is a real value (``--ac 1``).
+    Empty when no command is running (a command called as a plain function)."""
+    ctx = _current_context()
+    if ctx is None:
+        return []
+    flags = {p.name: (p.opts[0] if getattr(p, "opts", None) else p.name) for p in ctx.command.params}
+    out = []
+    for name in params:
+        source = ctx.get_parameter_source(name)
+        # compared by name: Typer's vendored Click and Click itself have their own enums
+        if source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP"):
+            out.append(flags.get(name, name))
+    return out
+
+
 def _orbit_source() -> str:
     """Which of the command's inputs defined the orbit that could not be propagated."""
     ctx = _current_context()

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from .common import console, escape, handle_errors, print_json
+from .common import console, escape, given_options, handle_errors, print_json
 from .options import (
     Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, Scheduler
 )
@@ -64,6 +64,8 @@ def ac_command(
     tmpl = sw.template(departure, target, ac=acs[0], method=method, sail=kind, throttle=throttle,
                        alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
+    sw.refuse_ignored([tmpl.method], segments=segments, candidates=candidates, max_iter=max_iter)
+    sw.refuse_workers_with_scheduler(scheduler, bool(given_options("workers")))
     et = parse_epoch(depart, name="--depart")
     tmpl = tmpl.replace(depart_et=et)
     for a in acs:  # every a_c must make a valid sail before anything runs

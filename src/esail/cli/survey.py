@@ -68,6 +68,11 @@ def run(
     tmpl = sw.template(departure, None, ac=acs[0], method=methods[0], sail=kind, throttle=throttle,
                        alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
+    sw.refuse_workers_with_scheduler(scheduler, workers is not None)
+    from .common import given_options
+
+    sw.refuse_ignored(methods, segments=segments, candidates=candidates, max_iter=max_iter,
+                      chain_given=bool(given_options("chain")))
     same = [n for n in names if n == tmpl.departure]
     if same:
         raise InputError(f"--targets: {same[0]!r} is also the departure body; remove it or change --departure.")

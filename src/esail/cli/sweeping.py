@@ -44,6 +44,34 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
                 alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts)
 
 
+def refuse_ignored(methods, *, segments=None, candidates=None, max_iter=None, chain_given=False) -> None:
+    """Refuse the method options no case would use: a sweep's Bezier cases are each solved
+    from their own shapes with the method's defaults (esail.sweeps.runner.build_method), so
+    with only the bezier method --segments, --candidates, --max-iter and --chain (there is no
+    warm start to chain) would be accepted and ignored."""
+    from ..errors import InputError
+
+    if any(m != "bezier" for m in methods):
+        return
+    flags = [flag for flag, value in (("--segments", segments), ("--candidates", candidates),
+                                      ("--max-iter", max_iter)) if value is not None]
+    flags += ["--chain"] if chain_given else []
+    if flags:
+        raise InputError(f"{', '.join(flags)} with --method bezier: a sweep solves each Bezier case "
+                         "from its own shapes with the method's defaults, so this would be ignored; "
+                         "drop it or choose --method direct or hybrid.")
+
+
+def refuse_workers_with_scheduler(scheduler, workers_given: bool) -> None:
+    """--workers sizes a local cluster: beside --scheduler even ``--workers 1`` (which
+    check_executor_args lets through, it is study ac's default) would be ignored."""
+    from ..errors import InputError
+
+    if scheduler is not None and workers_given:
+        raise InputError("--workers sizes a local cluster; with --scheduler the cluster's own workers "
+                         "run the cases: drop --workers.")
+
+
 def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
     """:func:`esail.solution.check_out_dir`, and the same for ``best/`` inside it (where the
     window writes its best solution) when that exists already."""

@@ -58,6 +58,9 @@ def window(
     tmpl = sw.template(departure, target, ac=ac, method=method, sail=kind, throttle=throttle,
                        alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     check_executor_args(scheduler, workers)
+    sw.refuse_workers_with_scheduler(scheduler, workers is not None)
+    sw.refuse_ignored([tmpl.method], segments=segments, candidates=candidates, max_iter=max_iter,
+                      chain_given=chain is not None)
     dates = date_grid(date_from, date_to, step)
     sw.check_dates(tmpl, [tmpl.target], dates)
     if refine < 0:
@@ -67,6 +70,9 @@ def window(
     out_dir = sw.check_out_dir(out)
     if report and out_dir is None:
         raise InputError("--report writes into the output directory: add --out DIR.")
+    if retry_failed and out_dir is None:
+        raise InputError("--retry-failed re-solves the failed dates of an earlier run of --out DIR; "
+                         "without --out nothing is kept between runs: add --out DIR or drop it.")
     if report and not sw.report_supported():
         raise InputError("--report: this esail cannot write solution reports (the plots extra's report module is missing).")
     if out_dir is not None:
