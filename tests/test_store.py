@@ -45,7 +45,7 @@ def _filled(path, n=300):
 def _one_line_error(res, *words):
     assert res.exit_code == 2, res.output
     assert isinstance(res.exception, SystemExit), res.exception
-    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: "), res.output
     for w in words:
         assert w in lines[0], res.output
