@@ -199,3 +199,38 @@ def test_sweeps_refuse_options_no_case_would_use(tmp_path, no_solving, monkeypat
 def test_survey_bezier_options_apply_when_another_method_uses_them(tmp_path, no_solving):
     res = run(*SURVEY, "--method", "bezier,direct", "--segments", "40", "--store", tmp_path / "s.sqlite")
     assert res.exit_code == 4 and "solved although" in res.stderr  # accepted: it reached the sweep
+
+
+# ----------------------------------------------------------------------------- damaged stores
+def test_damage_quick_check_misses_is_a_one_line_store_error(tmp_path):
+    """quick_check does not read index contents: bytes flipped in the index's cells pass it,
+    then the summary's queries meet them (malformed image, or text that is not UTF-8)."""
+    import sqlite3
+
+    from esail.sweeps.store import Store
+
+    path = tmp_path / "s.sqlite"
+    with Store(path) as st:
+        for i in range(5):
+            st.record(_store_row(f"k{i}", tf=500.0 + i))
+    db = sqlite3.connect(path)
+    db.execute("PRAGMA wal_checkpoint(TRUNCATE)")  # every page in the main file
+    root = db.execute("SELECT rootpage FROM sqlite_master WHERE name='results_target'").fetchone()[0]
+    page = db.execute("PRAGMA page_size").fetchone()[0]
+    db.close()
+    good = path.read_bytes()
+    damaged = []
+    for offset in range(root * page - 1, root * page - 40, -1):  # the index's cells end its page
+        blob = bytearray(good)
+        blob[offset] ^= 0xFF
+        path.write_bytes(bytes(blob))
+        db = sqlite3.connect(path)
+        passes = [r[0] for r in db.execute("PRAGMA quick_check")] == ["ok"]
+        db.close()
+        res = run("survey", "summary", path)
+        if passes and res.exit_code != 0:
+            damaged.append((offset, res.exit_code, res.stderr))
+    assert len(damaged) > 10
+    for offset, code, err in damaged:
+        assert code == 2 and err.startswith(f"error: STORE {path}: the store is damaged ("), (offset, err)
+        assert err.count("\n") == 1

@@ -401,8 +401,29 @@ class Store:
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, exc_type, exc, tb):
         self.close()
+        error = self.error_of(exc) if isinstance(exc, sqlite3.Error) else None
+        if error is not None:
+            raise error from exc
+
+    def error_of(self, exc: sqlite3.Error) -> "StoreError | None":
+        """The one-line :class:`StoreError` for an SQLite error met while using the store, or
+        None for esail's own misuse of SQLite (a bug, reported as such).
+
+        ``PRAGMA quick_check`` at opening reads only the b-tree structure, so damage inside
+        pages (or a file changed since) can still surface at any later query, as a plain
+        ``sqlite3.DatabaseError`` ("database disk image is malformed"); that is the file's
+        state, not a bug of esail. An ``OperationalError`` (locked, I/O error, disk full) is
+        the machine's, except a text that is not UTF-8 (damaged bytes inside a row)."""
+        where = f"{self.name} {self.path}"
+        if isinstance(exc, sqlite3.OperationalError) and not str(exc).startswith("Could not decode"):
+            return StoreError(f"{where}: cannot use the store ({exc}); check the disk, and that no "
+                              "other program holds the store locked.")
+        if isinstance(exc, (sqlite3.ProgrammingError, sqlite3.InterfaceError, sqlite3.IntegrityError)):
+            return None
+        return StoreError(f"{where}: the store is damaged ({exc}); restore it from a copy, or "
+                          "export what is readable and start a new store.")
 
 
 def check_path(path: str, *, create: bool = True, name: str = "--store") -> None:
