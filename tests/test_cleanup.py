@@ -234,3 +234,64 @@ def test_damage_quick_check_misses_is_a_one_line_store_error(tmp_path):
     for offset, code, err in damaged:
         assert code == 2 and err.startswith(f"error: STORE {path}: the store is damaged ("), (offset, err)
         assert err.count("\n") == 1
+
+
+# ----------------------------------------------------------------------------- window --out
+def test_a_refused_store_leaves_no_new_out_directory(tmp_path, no_solving, monkeypatch):
+    import esail.sweeps.store as store
+    from esail.sweeps.store import StoreError
+
+    def refuse(directory, name, path):
+        raise StoreError(f"{name} {path}: cannot create files in {directory} (test); choose a writable directory.")
+
+    monkeypatch.setattr(store, "probe_dir", refuse)  # the Store's own check; check_out_dir passes
+    for args in ([*WINDOW], [*STUDY]):
+        out = tmp_path / f"new-{args[0]}"
+        res = run(*args, "--out", out, "--workers", "1")
+        assert res.exit_code == 2, res.output
+        assert "cannot create files" in res.stderr
+        assert not out.exists()
+
+
+def test_window_dates_another_run_holds_are_noted_not_a_traceback(tmp_path, monkeypatch):
+    """Two windows on one --out split the dates; the dates the other run holds have no row yet."""
+    from esail.cli import sweeping as sw
+    from esail.methods import Bezier, Direct, Hybrid
+    from esail.sweeps.cases import date_grid
+    from esail.sweeps.store import Store
+
+    def solved(*args, **kwargs):
+        raise AssertionError("solved a date the other run holds")
+
+    for cls in (Bezier, Direct, Hybrid):
+        monkeypatch.setattr(cls, "solve", solved)
+    out = tmp_path / "w"
+    out.mkdir()
+    tmpl = sw.template("earth", "mars", ac=1.0, method="hybrid", sail="esail", throttle="free",
+                       alpha_max=90.0, max_days=None, segments=None).replace(kind="window")
+    with Store(out / "window.sqlite", name="--out") as other:  # the other run: alive, this process
+        for et in date_grid("2029-01-01", "2029-01-21", 10):
+            assert other.claim(tmpl.replace(depart_et=float(et)).key())[1] == "claimed"
+        res = run("--debug", *WINDOW, "--out", out, "--workers", "1", "--json")
+    assert res.exit_code == 1, res.output  # no date verified by this run
+    result = json.loads(res.stdout)
+    assert result["grid"] == [] and result["best"] is None
+    assert any("3 of 3 dates left to another run" in n for n in result["notes"])
+    assert "Traceback" not in res.output and "internal error" not in res.output
+
+
+def test_repair_skips_dates_another_run_holds():
+    from esail.sweeps.cases import Case
+    from esail.sweeps.window import dominated, repair_chains
+    from esail.units import DAY_S
+
+    def row(i, status, tf):
+        return {"case_key": f"k{i}", "depart_et": i * 10 * DAY_S, "status": status, "tf_days": tf}
+
+    # date 0 arrives 35 days after date 3 does: dominated; dates 1 and 2 are the other run's
+    rows = [row(0, "verified", 400.0), None, None, row(3, "verified", 335.0)]
+    assert dominated(rows) == [0]
+    tmpl = Case(departure="earth", target="mars", depart_et=0.0, ac_mm_s2=1.0, method="direct",
+                sail="esail", throttle="free", alpha_max_deg=90.0)
+    chains = repair_chains(tmpl, [r["depart_et"] if r else i * 10 * DAY_S for i, r in enumerate(rows)], rows)
+    assert [c.warm_key for c in chains] == ["k3"] and len(chains[0]) == 1

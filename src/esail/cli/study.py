@@ -56,7 +56,6 @@ def ac_command(
     from ..errors import InputError
     from ..sweeps.cases import parse_float_list
     from ..sweeps.runner import check_executor_args, open_executor
-    from ..sweeps.store import Store
     from ..sweeps.studies import ac_study
     from . import sweeping as sw
 
@@ -72,10 +71,8 @@ def ac_command(
         sw.template(departure, target, ac=a, method=method, sail=kind, throttle=throttle,
                     alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
     out_dir = sw.check_out_dir(out)
-    if out_dir is not None:
-        out_dir.mkdir(exist_ok=True)
-    store_path = str(out_dir / "study.sqlite") if out_dir is not None else ":memory:"
-    with Store(store_path, name="--out") as store:
+    store, store_path = sw.open_out_store(out_dir, "study.sqlite")
+    with store:
         try:
             with open_executor(scheduler=scheduler, workers=workers) as ex, \
                     sw.CaseProgress(len(acs), f"a_c study {tmpl.departure}->{tmpl.target}", quiet=json_out) as prog:

@@ -83,6 +83,31 @@ def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
     return p
 
 
+def open_out_store(out_dir: Path | None, filename: str, name: str = "--out"):
+    """The store ``out_dir/filename`` (in memory without ``out_dir``), and its path.
+
+    The store is checked before ``out_dir`` is created: an existing directory is left as it
+    was by a refused store, and a directory this call creates is removed again (it is empty)
+    when the store in it is refused, so a refused run leaves nothing behind."""
+    from ..sweeps.store import Store
+
+    if out_dir is None:
+        return Store(":memory:", name=name), ":memory:"
+    path = out_dir / filename
+    created = not out_dir.exists()
+    if created:
+        out_dir.mkdir()  # check_out_dir proved the parent takes new entries
+    try:
+        return Store(path, name=name), str(path)
+    except BaseException:
+        if created:
+            try:
+                out_dir.rmdir()
+            except OSError:
+                pass  # something else put a file there meanwhile: keep it
+        raise
+
+
 def check_dates(template, targets, dates, names=("--from", "--to")) -> None:
     """Build the problems of the first and last date of each target now, so that a range that
     leaves an ephemeris (or is otherwise invalid) is refused before anything is solved instead

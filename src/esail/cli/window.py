@@ -51,7 +51,6 @@ def window(
     from ..errors import InputError
     from ..sweeps.cases import date_grid
     from ..sweeps.runner import check_executor_args, open_executor
-    from ..sweeps.store import Store
     from ..sweeps.window import window as run_window
     from . import sweeping as sw
 
@@ -75,10 +74,7 @@ def window(
                          "without --out nothing is kept between runs: add --out DIR or drop it.")
     if report and not sw.report_supported():
         raise InputError("--report: this esail cannot write solution reports (the plots extra's report module is missing).")
-    if out_dir is not None:
-        out_dir.mkdir(exist_ok=True)
-    store_path = str(out_dir / "window.sqlite") if out_dir is not None else ":memory:"
-    store = Store(store_path, name="--out")
+    store, store_path = sw.open_out_store(out_dir, "window.sqlite")
     with store:
         try:
             with open_executor(scheduler=scheduler, workers=workers) as ex, \

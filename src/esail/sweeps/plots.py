@@ -37,7 +37,12 @@ def _shared():
 
 def window_figure(result: dict, path: str | Path, title: str = "") -> str:
     """Flight time (days) against departure date (TDB): grid points, failed dates, refined
-    optima and the best one."""
+    optima and the best one. An empty window (every date left to another run on the store) is
+    an InputError: the caller notes it instead of writing an empty figure."""
+    if not result["grid"] and not any(result.get("refined", [])):
+        from ..errors import InputError
+
+        raise InputError("no window.png: no date has a result in the store yet")
     figures = _shared()
     if figures is not None:
         rows = list(result["grid"]) + [

@@ -48,7 +48,8 @@ def scan(template: Case, dates: list[float], store, executor, *, chain_length: i
          policy: str = "fallback", retry_failed: bool = False, repair: bool = True,
          on_event=None) -> list[dict]:
     """Solve every grid date (then repair dominated dates, see the module docstring); return
-    the grid rows in date order (store summary columns)."""
+    the grid rows in date order (store summary columns). A date another run on the same store
+    is solving has no row yet: it is left out (``window`` notes how many)."""
     template = template.replace(kind="window", depart_between=None)
     run_chains(date_chains(template, [template.target], [template.ac_mm_s2], dates, chain_length),
                store, executor, policy=policy, retry_failed=retry_failed, on_event=on_event)
@@ -59,7 +60,7 @@ def scan(template: Case, dates: list[float], store, executor, *, chain_length: i
         if chains:
             run_chains(chains, store, executor, policy="fallback", force=True, on_event=on_event)
             rows = [store.row(k) for k in keys]
-    return rows
+    return [r for r in rows if r is not None]
 
 
 ARRIVAL_SLACK_DAYS = 1.0
@@ -68,11 +69,14 @@ ARRIVAL_SLACK_DAYS = 1.0
 
 def dominated(rows: list[dict]) -> list[int]:
     """Indices (date order) of rows that are not verified, or arrive later than some later
-    departure's verified arrival, with a verified later date to start a repair from."""
+    departure's verified arrival, with a verified later date to start a repair from. A None
+    row (a date another run is solving) is neither."""
     out = []
     earliest_later = float("inf")  # earliest verified arrival (TDB s) among later departures
     for i in range(len(rows) - 1, -1, -1):
         r = rows[i]
+        if r is None:
+            continue
         if r["status"] == "verified" and r["tf_days"] is not None:
             arrival = float(r["depart_et"]) + r["tf_days"] * DAY_S
             if arrival > earliest_later + ARRIVAL_SLACK_DAYS * DAY_S:
@@ -95,7 +99,8 @@ def repair_chains(template: Case, dates: list[float], rows: list[dict]) -> list[
                 j -= 1
             cases = [template.replace(kind="repair", depart_et=float(dates[k])) for k in range(i, j - 1, -1)]
             # the nearest later verified date starts it (one exists by construction)
-            start = next(rows[k]["case_key"] for k in range(i + 1, len(rows)) if rows[k]["status"] == "verified")
+            start = next(rows[k]["case_key"] for k in range(i + 1, len(rows))
+                         if rows[k] is not None and rows[k]["status"] == "verified")
             chains.append(Chain(cases, warm_key=start))
             i = j - 1
         else:
@@ -121,7 +126,7 @@ def refine(template: Case, grid: list[dict], window: tuple[float, float], step_d
         chains.append(Chain([case], warm_key=r["case_key"]))
         keys.append(case.key())
     run_chains(chains, store, executor, policy="fallback", retry_failed=retry_failed, on_event=on_event)
-    return [store.row(k) for k in keys]
+    return [r for r in (store.row(k) for k in keys) if r is not None]  # None: another run's
 
 
 WINDOW_CHAINS = 4
@@ -156,6 +161,9 @@ def window(template: Case, dates: list[float], store, executor, *, step_days: fl
     grid = scan(template, dates, store, executor, chain_length=chain_length,
                 retry_failed=retry_failed, on_event=on_event)
     notes = []
+    if len(grid) < len(dates):
+        notes.append(f"{len(dates) - len(grid)} of {len(dates)} dates left to another run on this "
+                     "store (not solved yet); run this command again when it is done to include them")
     refined = []
     if refine_count > 0:
         if supports_free_departure():
