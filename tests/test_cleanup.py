@@ -295,3 +295,80 @@ def test_repair_skips_dates_another_run_holds():
                 sail="esail", throttle="free", alpha_max_deg=90.0)
     chains = repair_chains(tmpl, [r["depart_et"] if r else i * 10 * DAY_S for i, r in enumerate(rows)], rows)
     assert [c.warm_key for c in chains] == ["k3"] and len(chains[0]) == 1
+
+
+# ----------------------------------------------------------------------------- esail report and the manifest
+def _sha(path):
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _manifest_is_true(directory):
+    data = json.loads((directory / "solution.json").read_text())
+    for name, entry in data["files"].items():
+        assert entry["sha256"] == _sha(directory / name), name
+    return data
+
+
+def test_report_beside_the_solution_joins_its_manifest(tmp_path):
+    from esail.solution import STAGING_PREFIX, Solution
+
+    Solution.from_json(FIXTURE).write(tmp_path)
+    before = json.loads((tmp_path / "solution.json").read_text())
+    (tmp_path / "report.html").write_text("an older report")  # replaced, not trusted
+    res = run("report", tmp_path / "solution.json", "--png", tmp_path, "--dpi", "40", "--json")
+    assert res.exit_code == 0, res.output
+    after = _manifest_is_true(tmp_path)
+    assert set(after["files"]) == {"trajectory.csv", "report.html", "trajectory_3d.png", "top_view.png",
+                                   "controls.png", "states.png", "thrust.png", "force_bubble.png"}
+    assert {k: v for k, v in after.items() if k != "files"} == {k: v for k, v in before.items() if k != "files"}
+    assert not list(tmp_path.glob(STAGING_PREFIX + "*")) and not list(tmp_path.glob(".*.png.*"))
+    assert set(json.loads(res.stdout)) == {"report", "trajectory_3d", "top_view", "controls",
+                                           "states", "thrust", "force_bubble"}
+    # written elsewhere: the solution.json is left as it is
+    text = (tmp_path / "solution.json").read_bytes()
+    (tmp_path / "elsewhere").mkdir()
+    res = run("report", tmp_path / "solution.json", "-o", tmp_path / "elsewhere" / "r.html")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "elsewhere" / "r.html").stat().st_size > 1000
+    assert (tmp_path / "solution.json").read_bytes() == text
+
+
+def test_report_of_another_json_does_not_replace_the_files_of_solution_json(tmp_path):
+    from esail.solution import Solution
+
+    sol = Solution.from_json(FIXTURE)
+    sol.write(tmp_path, report=True)
+    (tmp_path / "copy.json").write_text(sol.to_json())
+    res = run("report", tmp_path / "copy.json")  # default: report.html beside it
+    assert res.exit_code == 2, res.output
+    assert "report.html" in res.stderr and "belong to" in res.stderr
+    _manifest_is_true(tmp_path)
+
+
+def test_sweep_figures_keep_the_last_good_png_when_the_write_fails(tmp_path, monkeypatch):
+    import esail.solution
+    import esail.sweeps.plots as plots
+
+    rows = [{"ac_mm_s2": a, "tf_days": t, "status": "verified"} for a, t in ((0.8, 600.0), (1.0, 500.0))]
+    result = {"grid": [{"depart_tdb": "2029-01-01T00:00:00", "departure_tdb": "2029-01-01T00:00:00",
+                        "tf_days": 500.0, "status": "verified"}], "refined": [], "best": None}
+    monkeypatch.setattr(plots, "_shared", lambda: None)  # the module's own figures
+    for write, name in ((lambda p, tf: plots.study_figure([{**rows[0], "tf_days": tf}, rows[1]], p), "study.png"),
+                        (lambda p, tf: plots.window_figure({**result, "grid": [{**result["grid"][0], "tf_days": tf}]}, p),
+                         "window.png")):
+        path = tmp_path / name
+        write(path, 600.0)
+        good = path.read_bytes()
+        assert good.startswith(b"\x89PNG")
+
+        def full_disk(src, dst):
+            raise OSError(28, "No space left on device")
+
+        with monkeypatch.context() as m:
+            m.setattr(esail.solution.os, "replace", full_disk)
+            with pytest.raises(OSError):
+                write(path, 450.0)  # another figure: it must not replace the good one half-way
+        assert path.read_bytes() == good
+        assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

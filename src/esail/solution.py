@@ -334,6 +334,47 @@ LEGACY_FILES = ("trajectory.csv", "report.html", "trajectory_3d.png", "top_view.
 figure names of :data:`esail.plots.figures.SOLUTION_FIGURES`, not imported: matplotlib)."""
 
 
+def is_manifest(files) -> bool:
+    """Whether a solution.json's ``files`` value is a manifest, {name: {"sha256": hex}} (the
+    ``files`` of a ``transfer --json`` capture is {kind: path} instead)."""
+    return isinstance(files, dict) and all(isinstance(v, dict) and "sha256" in v for v in files.values())
+
+
+def manifest_names(json_path: str | Path) -> list[str]:
+    """The files that belong to the saved solution at ``json_path`` (none if it is not one)."""
+    return _manifest_names(_read_previous(Path(json_path)))
+
+
+def write_companions(json_path: str | Path, render) -> dict:
+    """Add or replace files beside the saved solution ``json_path`` and keep its ``files``
+    manifest true, by :meth:`Solution.write`'s rules: ``render(stage)`` writes the files into
+    a hidden staging directory and returns {key: path}; they are moved into place, then the
+    JSON is rewritten (atomically, the same document with the manifest updated). A JSON
+    written before the manifest existed gets one, of the companions it then has. Returns
+    {key: final path}."""
+    import shutil
+
+    json_path = Path(json_path)
+    out = json_path.parent
+    data = _read_previous(json_path)
+    if data is None:
+        raise InputError(f"{json_path}: not a saved solution (not a JSON object).")
+    files = data.get("files")
+    if not is_manifest(files):
+        files = {n: {"sha256": _sha256(out / n)} for n in LEGACY_FILES if (out / n).is_file()}
+    _remove_abandoned_staging(out)
+    stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-", dir=str(out)))
+    try:
+        paths = render(stage)
+        new = {Path(p).name: {"sha256": _sha256(Path(p))} for p in paths.values()}
+        for name in new:  # companions first, the JSON last (as in Solution.write)
+            _publish(stage / name, out / name)
+        atomic_write(json_path, json.dumps(data | {"files": {**files, **new}}, indent=1))
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return {k: str(out / Path(p).name) for k, p in paths.items()}
+
+
 def check_out_dir(out: str | Path | None, name: str = "--out") -> Path | None:
     """Check, before anything is solved, that ``out`` can receive a solution: it is a
     directory or can be created as one, files can be created in it (tried for real with a

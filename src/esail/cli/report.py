@@ -38,6 +38,32 @@ def load_solution(path: str):
         raise
 
 
+def _beside(solution: str, directory: Path, names: list[str], option: str) -> bool:
+    """Whether files ``names`` written into ``directory`` are companions of SOLUTION (it is
+    there and keeps a manifest: they must join it). Refuses names that belong to another
+    solution.json in that directory, which they would silently replace."""
+    from ..errors import InputError
+    from ..solution import is_manifest, manifest_names
+    from ..problem import read_json_object
+
+    if not directory.is_dir():
+        return False
+    here = directory / "solution.json"
+    own = Path(solution).resolve()
+    if (here.exists() or here.is_symlink()) and here.resolve() != own:
+        taken = sorted(set(names) & set(manifest_names(here)))
+        if taken:
+            raise InputError(f"{option}: {', '.join(taken)} in {directory} belong to {here} (its "
+                             "files manifest), which SOLUTION is not; write them elsewhere "
+                             f"(e.g. {option} {Path(solution).with_suffix('')}-report"
+                             f"{'.html' if option == '--output' else ''}).")
+        return False
+    if directory.resolve() != own.parent:
+        return False
+    files = read_json_object(solution, f"SOLUTION {solution}").get("files")
+    return is_manifest(files) or (files is None and own.name == "solution.json")
+
+
 @handle_errors
 def report(
     solution: str = typer.Argument(..., help="A solution.json written by 'esail transfer --out DIR'."),
@@ -51,6 +77,9 @@ def report(
 
     One self-contained file (plotly.js embedded): summary and verification, interactive 3-D
     trajectory, top view, controls, states, thrust and the force bubble.
+
+    Files written beside SOLUTION join its "files" manifest (sha256), as 'esail transfer
+    --out' writes them; files written elsewhere leave SOLUTION as it is.
     """
     from ..errors import InputError
 
@@ -63,14 +92,30 @@ def report(
     if not out.parent.exists():
         raise InputError(f"--output {out}: the directory {out.parent} does not exist.")
     sol = load_solution(solution)
+    png_names = []
+    if png is not None:
+        from ..plots.figures import SOLUTION_FIGURES
+
+        png_names = [f"{name}.png" for name in SOLUTION_FIGURES]
+    beside_html = _beside(solution, out.parent, [out.name], "--output")
+    beside_png = png is not None and _beside(solution, Path(png), png_names, "--png")
     from ..plots.data import from_solution
+    from ..plots.figures import save_figures
     from ..plots.report import write_report
 
-    data = from_solution(sol)
-    paths = {"report": write_report(data, out)}
-    if png is not None:
-        from ..plots.figures import save_figures
+    data = from_solution(sol)  # one re-integration for every file
+    paths = {}
+    if beside_html or beside_png:
+        from ..solution import write_companions
 
+        def render(stage: Path) -> dict:
+            staged = {"report": write_report(data, stage / out.name)} if beside_html else {}
+            return staged | (save_figures(data, stage, dpi=dpi) if beside_png else {})
+
+        paths.update(write_companions(solution, render))
+    if not beside_html:
+        paths["report"] = write_report(data, out)
+    if png is not None and not beside_png:
         paths.update(save_figures(data, png, dpi=dpi))
     if json_out:
         print_json(paths)

@@ -23,6 +23,21 @@ def _mpl():
     return plt
 
 
+def _save(fig, path, plt, dpi: int = 120) -> None:
+    """Render in memory, then write atomically (a kill or a full disk never leaves half a
+    PNG in place of the last good one)."""
+    import io
+
+    from ..solution import atomic_write_bytes
+
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, dpi=dpi, format="png")
+    finally:
+        plt.close(fig)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
 def _date(iso: str) -> _dt.datetime:
     return _dt.datetime.fromisoformat(iso)
 
@@ -75,8 +90,7 @@ def window_figure(result: dict, path: str | Path, title: str = "") -> str:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.autofmt_xdate()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path, plt)
     return str(path)
 
 
@@ -97,6 +111,5 @@ def study_figure(rows: list[dict], path: str | Path, *, x: str = "ac_mm_s2",
     ax.set_ylabel("flight time (days)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path, plt)
     return str(path)
