@@ -71,7 +71,7 @@ def rendezvous_cases(step_months: int) -> list[dict]:
             args = ["transfer", "earth", target, "--depart", date, "--ac", f"{ac:g}",
                     "--throttle", throttle]
             if kind != "esail":
-                args += ["--kind", kind]
+                args += ["--sail", kind]
             cases.append({"name": name, "args": args, "expect": "solve"})
     return cases
 

@@ -129,8 +129,11 @@ class Solution:
 
     # ---------------------------------------------------------------- serialise
     def to_dict(self) -> dict:
+        """The solution.json document (docs/solution-schema.md). A point-to-point problem has
+        states but no epoch: its ``departure_tdb`` and ``arrival_tdb`` are None."""
         from .cli.common import _clean
 
+        dated = getattr(self.problem, "kind", None) != "point_to_point"
         return _clean({
             "schema_version": SCHEMA_VERSION,
             "esail_version": __version__,
@@ -144,8 +147,8 @@ class Solution:
             "tf_days": self.tf_days,
             "tf_years": self.tf_days / JULIAN_YEAR_DAYS,
             "sweep_revolutions": self.sweep_revolutions,
-            "departure_tdb": et_to_iso(self.departure_et),
-            "arrival_tdb": et_to_iso(self.arrival_et),
+            "departure_tdb": et_to_iso(self.departure_et) if dated else None,
+            "arrival_tdb": et_to_iso(self.arrival_et) if dated else None,
             "frame": "ECLIPJ2000",
             "units": {"t": "days from departure", "position": "km", "velocity": "km/s",
                       "angles": "degrees", "controls": "piecewise constant per segment, RTN frame"},
@@ -329,6 +332,47 @@ LEGACY_FILES = ("trajectory.csv", "report.html", "trajectory_3d.png", "top_view.
                 "controls.png", "states.png", "thrust.png", "force_bubble.png")
 """The files a solution.json written before the ``files`` manifest may have beside it (the
 figure names of :data:`esail.plots.figures.SOLUTION_FIGURES`, not imported: matplotlib)."""
+
+
+def is_manifest(files) -> bool:
+    """Whether a solution.json's ``files`` value is a manifest, {name: {"sha256": hex}} (the
+    ``files`` of a ``transfer --json`` capture is {kind: path} instead)."""
+    return isinstance(files, dict) and all(isinstance(v, dict) and "sha256" in v for v in files.values())
+
+
+def manifest_names(json_path: str | Path) -> list[str]:
+    """The files that belong to the saved solution at ``json_path`` (none if it is not one)."""
+    return _manifest_names(_read_previous(Path(json_path)))
+
+
+def write_companions(json_path: str | Path, render) -> dict:
+    """Add or replace files beside the saved solution ``json_path`` and keep its ``files``
+    manifest true, by :meth:`Solution.write`'s rules: ``render(stage)`` writes the files into
+    a hidden staging directory and returns {key: path}; they are moved into place, then the
+    JSON is rewritten (atomically, the same document with the manifest updated). A JSON
+    written before the manifest existed gets one, of the companions it then has. Returns
+    {key: final path}."""
+    import shutil
+
+    json_path = Path(json_path)
+    out = json_path.parent
+    data = _read_previous(json_path)
+    if data is None:
+        raise InputError(f"{json_path}: not a saved solution (not a JSON object).")
+    files = data.get("files")
+    if not is_manifest(files):
+        files = {n: {"sha256": _sha256(out / n)} for n in LEGACY_FILES if (out / n).is_file()}
+    _remove_abandoned_staging(out)
+    stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-", dir=str(out)))
+    try:
+        paths = render(stage)
+        new = {Path(p).name: {"sha256": _sha256(Path(p))} for p in paths.values()}
+        for name in new:  # companions first, the JSON last (as in Solution.write)
+            _publish(stage / name, out / name)
+        atomic_write(json_path, json.dumps(data | {"files": {**files, **new}}, indent=1))
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return {k: str(out / Path(p).name) for k, p in paths.items()}
 
 
 def check_out_dir(out: str | Path | None, name: str = "--out") -> Path | None:

@@ -44,6 +44,34 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
                 alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts)
 
 
+def refuse_ignored(methods, *, segments=None, candidates=None, max_iter=None, chain_given=False) -> None:
+    """Refuse the method options no case would use: a sweep's Bezier cases are each solved
+    from their own shapes with the method's defaults (esail.sweeps.runner.build_method), so
+    with only the bezier method --segments, --candidates, --max-iter and --chain (there is no
+    warm start to chain) would be accepted and ignored."""
+    from ..errors import InputError
+
+    if any(m != "bezier" for m in methods):
+        return
+    flags = [flag for flag, value in (("--segments", segments), ("--candidates", candidates),
+                                      ("--max-iter", max_iter)) if value is not None]
+    flags += ["--chain"] if chain_given else []
+    if flags:
+        raise InputError(f"{', '.join(flags)} with --method bezier: a sweep solves each Bezier case "
+                         "from its own shapes with the method's defaults, so this would be ignored; "
+                         "drop it or choose --method direct or hybrid.")
+
+
+def refuse_workers_with_scheduler(scheduler, workers_given: bool) -> None:
+    """--workers sizes a local cluster: beside --scheduler even ``--workers 1`` (which
+    check_executor_args lets through, it is study ac's default) would be ignored."""
+    from ..errors import InputError
+
+    if scheduler is not None and workers_given:
+        raise InputError("--workers sizes a local cluster; with --scheduler the cluster's own workers "
+                         "run the cases: drop --workers.")
+
+
 def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
     """:func:`esail.solution.check_out_dir`, and the same for ``best/`` inside it (where the
     window writes its best solution) when that exists already."""
@@ -53,6 +81,31 @@ def check_out_dir(out: str | None, name: str = "--out") -> Path | None:
     if p is not None and (p / "best").exists():
         check(p / "best", name=name)
     return p
+
+
+def open_out_store(out_dir: Path | None, filename: str, name: str = "--out"):
+    """The store ``out_dir/filename`` (in memory without ``out_dir``), and its path.
+
+    The store is checked before ``out_dir`` is created: an existing directory is left as it
+    was by a refused store, and a directory this call creates is removed again (it is empty)
+    when the store in it is refused, so a refused run leaves nothing behind."""
+    from ..sweeps.store import Store
+
+    if out_dir is None:
+        return Store(":memory:", name=name), ":memory:"
+    path = out_dir / filename
+    created = not out_dir.exists()
+    if created:
+        out_dir.mkdir()  # check_out_dir proved the parent takes new entries
+    try:
+        return Store(path, name=name), str(path)
+    except BaseException:
+        if created:
+            try:
+                out_dir.rmdir()
+            except OSError:
+                pass  # something else put a file there meanwhile: keep it
+        raise
 
 
 def check_dates(template, targets, dates, names=("--from", "--to")) -> None:
@@ -137,11 +190,14 @@ class CaseProgress:
         rate = self.done / max(now - self.t0, 1e-9)
         eta = (todo - self.done) / rate if rate > 0 else float("nan")
         tf = row.get("tf_days")
-        self.console.print(
+        from .common import escape
+
+        # the target is the user's name (a catalog file's), the "[n/m]" prefix is no markup
+        self.console.print(escape(
             f"[{self.done}/{todo}] {row.get('target')} {str(row.get('depart_tdb'))[:10]} "
             f"a_c {row.get('ac_mm_s2'):g}: {row.get('status')}"
             + (f", {tf:.1f} d" if tf is not None else "")
-            + f"  (failed {self.failed}, skipped {self.skipped}, ETA {_hms(eta)})", soft_wrap=True)
+            + f"  (failed {self.failed}, skipped {self.skipped}, ETA {_hms(eta)})"), soft_wrap=True)
 
 
 def _hms(seconds: float) -> str:
