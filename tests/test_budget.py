@@ -92,3 +92,20 @@ def test_a_cut_short_search_says_it_gave_up_first(mars):
         run.expired()
         sol = esail.Direct(candidates=1).solve(mars)
     assert sol.solver_status.startswith("gave up after")
+
+
+def test_a_runaway_reintegration_fails_instead_of_hanging(monkeypatch):
+    """An unconverged iterate can steer DOP853 into the Sun, where it crawls for minutes; the
+    re-integration has an evaluation budget and the verification then fails with the reason."""
+    from pathlib import Path
+
+    from esail import verify
+
+    sol = esail.Solution.from_json(Path(__file__).parent / "data" / "earth_mars_2029.json")
+    assert sol.verify()["passed"]  # within the real budget (about 36 evaluations a segment)
+    monkeypatch.setattr(verify, "MIN_CALLS", 10)
+    monkeypatch.setattr(verify, "CALLS_PER_SEGMENT", 1)
+    v = sol.verify()
+    assert not v["passed"] and not sol.verified
+    assert "re-integration stopped after" in v["error"]
+    assert v["position_miss_km"] == float("inf")

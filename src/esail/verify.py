@@ -14,16 +14,29 @@ solver used. Reported:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import EphemerisRangeError
-from .units import AU_KM, VU_KM_S
+from .units import AU_KM, TU_DAYS, VU_KM_S
 
 DEFAULT_RTOL = 1e-11
 DEFAULT_ATOL = 1e-13
 POSITION_TOLERANCE_KM = 100.0
 VELOCITY_TOLERANCE_M_S = 0.01
 CONTROL_TOLERANCE = 1e-6
+CALLS_PER_SEGMENT = 3000
+"""Right-hand-side evaluations a re-integration may spend per segment (with a floor of
+``MIN_CALLS``) before it stops and fails: a converged solution needs a few dozen (Earth ->
+Mars 36 a segment, Didymos 32), while an unconverged iterate's controls can steer the path into
+the Sun, where DOP853 at these tolerances crawls for minutes (Earth -> Jupiter 2029, a guess
+stopped by the time budget)."""
+MIN_CALLS = 200_000
+
+
+class IntegrationStalled(RuntimeError):
+    """The re-integration spent its evaluation budget (see ``CALLS_PER_SEGMENT``)."""
 
 
 def rhs_function(sail):
@@ -51,8 +64,9 @@ class _Rhs:
     NumPy) costs about 45 us against about 1 us here. ``set_control`` fixes a segment's
     controls; calling the object returns y' for the integrator."""
 
-    def __init__(self, f, width: int = 1):
+    def __init__(self, f, width: int = 1, max_calls: int | None = None):
         self._buf, self._eval = f.buffer()
+        self._calls, self._max_calls = 0, max_calls
         self._y = np.zeros(6 * width)
         self._kappa = np.zeros(width)
         self._d = np.zeros(3 * width)
@@ -66,7 +80,13 @@ class _Rhs:
         self._kappa[:] = kappa
         self._d[:] = np.tile(np.asarray(d, dtype=float), self._width)
 
-    def __call__(self, _t, y):
+    def __call__(self, t, y):
+        self._calls += 1
+        if self._max_calls is not None and self._calls > self._max_calls:
+            r = float(np.linalg.norm(np.asarray(y)[:3]))
+            raise IntegrationStalled(
+                f"the re-integration stopped after {self._max_calls} evaluations at t = {t * TU_DAYS:.1f} d, "
+                f"r = {r:.4f} AU (the path {'passes too close to the Sun' if r < 0.05 else 'is too irregular'})")
         self._y[:] = y  # column-major (6, width): state after state
         self._eval()
         return self._out.copy()
@@ -82,7 +102,7 @@ def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
     """
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail))
+    rhs = _Rhs(rhs_function(sail), max_calls=_call_budget(len(t_nodes) - 1))
     x = np.asarray(x0, dtype=float)
     out = [x.copy()]
     samples = []
@@ -110,7 +130,7 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
     """
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail).map(2), width=2)
+    rhs = _Rhs(rhs_function(sail).map(2), width=2, max_calls=_call_budget(len(t_nodes) - 1))
     x = np.asarray(x0, dtype=float)
     path, ends = [x.copy()], []
     for k in range(len(t_nodes) - 1):
@@ -123,6 +143,10 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
     return np.array(path), np.array(ends)
 
 
+def _call_budget(segments: int) -> int:
+    return max(MIN_CALLS, CALLS_PER_SEGMENT * segments)
+
+
 def verify(solution, problem) -> dict:
     """Re-integrate ``solution``'s controls for ``problem`` and measure how well it holds."""
     sail = problem.sail
@@ -130,8 +154,12 @@ def verify(solution, problem) -> dict:
     r0, v0 = problem.departure_state()
     x0 = np.concatenate([r0, v0])
     nodes = np.asarray(solution.x_nodes)
-    path, ends = propagate_with_defects(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
-                                        nodes)
+    try:
+        path, ends = propagate_with_defects(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
+                                            nodes)
+    except IntegrationStalled as exc:
+        # Not a trajectory worth measuring: it fails, and says why, instead of hanging.
+        return _failed(str(exc))
     try:
         rf, vf = problem.arrival_state(t[-1])
         range_error = None
@@ -152,6 +180,14 @@ def verify(solution, problem) -> dict:
     ok = (range_error is None and pos_miss <= POSITION_TOLERANCE_KM and vel_miss <= VELOCITY_TOLERANCE_M_S
           and violation <= CONTROL_TOLERANCE)
     extra = {"error": range_error} if range_error else {}
+    return _record(extra, pos_miss, vel_miss, seg_defect, violation, ok)
+
+
+def _failed(reason: str) -> dict:
+    return _record({"error": reason}, math.inf, math.inf, math.inf, math.inf, False)
+
+
+def _record(extra, pos_miss, vel_miss, seg_defect, violation, ok) -> dict:
     return {
         **extra,
         "position_miss_km": pos_miss,
