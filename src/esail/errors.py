@@ -44,6 +44,20 @@ class EphemerisRangeError(InputError):
         )
 
 
+class UnreachableError(InputError):
+    """No trajectory can reach the target within the flight-time bound: the sail's largest
+    torque cannot change the orbit's angular momentum enough in time
+    (:func:`esail.problem.check_reachable`).
+
+    Attributes: ``min_days`` (no flight is shorter), ``max_days`` (the bound), ``ac_mm_s2_needed``
+    (no weaker sail reaches the target within ``max_days``).
+    """
+
+    def __init__(self, message: str, min_days: float, max_days: float, ac_mm_s2_needed: float):
+        self.min_days, self.max_days, self.ac_mm_s2_needed = min_days, max_days, ac_mm_s2_needed
+        super().__init__(message)
+
+
 class ConvergenceError(EsailError):
     """An optimiser did not converge. Keeps the solver status and the last iterate.
 

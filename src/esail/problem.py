@@ -129,6 +129,8 @@ class Rendezvous:
                 f"depart={et_to_iso(self.et0)}: the ephemeris ends {room_days:.1f} days later; "
                 "choose an earlier departure."
             )
+        if self.window_et is None:  # (a free departure moves h0 too; not bounded here)
+            check_reachable(self)
 
     # -------------------------------------------------------------- method interface
     @property
@@ -267,6 +269,15 @@ class PointToPoint:
                     f"tf_days={self.tf_days!r}: a fixed flight time must be between {MIN_TF_DAYS:g} "
                     f"and max_days={self.max_days_used:g} days."
                 )
+        if self.tf_days is None and _same_state(self.r0, self.v0, self.rf, self.vf):
+            from .verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+
+            raise InputError(
+                f"rf, vf = r0, v0 (within {POSITION_TOLERANCE_KM:g} km and {VELOCITY_TOLERANCE_M_S:g} "
+                "m/s, the verification tolerances): the minimum-time transfer is no transfer (tf = 0). "
+                "Give distinct departure and arrival states, or a fixed tf_days for a return to the "
+                "same state.")
+        check_reachable(self)
 
     @property
     def tf_bounds(self):
@@ -325,6 +336,58 @@ class PointToPoint:
         except json.JSONDecodeError as exc:
             raise InputError(f"--problem {path}: not valid JSON ({exc}).") from None
         return problem_from_dict(data)
+
+
+def _same_state(r0, v0, rf, vf) -> bool:
+    """Whether two canonical states agree within the verification tolerances."""
+    from .units import AU_KM, VU_KM_S
+    from .verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+
+    return (np.linalg.norm(np.subtract(rf, r0)) * AU_KM <= POSITION_TOLERANCE_KM
+            and np.linalg.norm(np.subtract(vf, v0)) * VU_KM_S * 1e3 <= VELOCITY_TOLERANCE_M_S)
+
+
+REACH_SAMPLES = 200
+"""Arrival times at which :func:`check_reachable` evaluates the target's angular momentum."""
+
+
+def check_reachable(problem) -> None:
+    """Refuse, before any solve, a problem no trajectory can solve within its flight-time bound.
+
+    Gravity exerts no torque, so the angular momentum h = r x v changes only through the sail:
+    |dh/dt| = |r x a| <= tau, the sail's :meth:`~esail.sail.SailModel.max_torque` (the E-sail:
+    a_c r_E / 4 at every distance). A flight of time t therefore needs |h_f(t) - h_0| <= tau t.
+    Checked at REACH_SAMPLES arrival times over the bound (or at the fixed flight time), each
+    against the next sample's time and with 1 % to spare, so sampling cannot refuse a reachable
+    target. Earth -> Mars at 0.01 mm/s^2 needs at least 32000 days (the tester's 7300-day case
+    ran over 300 s before this check).
+    """
+    tau = problem.sail.max_torque()
+    if tau is None:
+        return
+    r0, v0 = problem.departure_state()
+    h0 = np.cross(r0, v0)
+    lo, hi = problem.tf_bounds
+    fixed = problem.tf_fixed
+    t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
+    rf, vf = problem.arrival_state(t)
+    dh = np.linalg.norm(np.cross(np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))) - h0, axis=1)
+    dh = np.broadcast_to(dh, t.shape)
+    t_next = t if fixed is not None else np.append(t[1:], hi)
+    if np.any(tau * t_next >= 0.99 * dh):
+        return
+    from .errors import UnreachableError
+
+    min_days = float(np.min(dh)) / tau * TU_DAYS
+    ac_needed = problem.sail.ac_mm_s2 * float(np.min(dh / (tau * t_next)))
+    bound = f"tf_days = {fixed * TU_DAYS:g}" if fixed is not None else f"max_days (--max-days) = {hi * TU_DAYS:g}"
+    raise UnreachableError(
+        f"{bound}: no trajectory reaches the target in time with ac_mm_s2 (--ac) = "
+        f"{problem.sail.ac_mm_s2:g}. Changing the orbit's angular momentum by {float(np.min(dh)):.3g} "
+        f"AU^2/TU takes at least {min_days:.0f} days at the sail's largest torque; use --ac "
+        f"{ac_needed:.3g} or more, or allow more than {min_days:.0f} days.",
+        min_days=min_days, max_days=hi * TU_DAYS if fixed is None else fixed * TU_DAYS,
+        ac_mm_s2_needed=ac_needed)
 
 
 SAIL_KEYS = ("sail", "ac_mm_s2", "throttle", "alpha_max_deg")

@@ -72,6 +72,13 @@ class SailModel(ABC):
     def kappa_bounds(self) -> tuple[float, float]:
         return (0.0, 1.0) if self.throttle == "free" else (1.0, 1.0)
 
+    def max_torque(self) -> float | None:
+        """The largest |r x a| (canonical, AU^2/TU^2) any attainable acceleration gives at any
+        distance from the Sun, or None where that is unbounded. The angular momentum h then
+        changes by at most this much per TU whatever the trajectory (gravity exerts no torque),
+        a rigorous lower bound on any flight time (:func:`esail.problem.check_reachable`)."""
+        return None
+
     @abstractmethod
     def scale(self, r):
         """Acceleration scale at distance r (AU): a_c r_E / r for the E-sail, a_c (r_E/r)^2 photon."""
