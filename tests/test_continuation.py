@@ -82,3 +82,19 @@ def test_earth_jupiter_rendezvous_by_the_direct_method():
     assert 3300.0 < sol.tf_days < 4300.0
     stages = sol.info["continuation"]
     assert stages[-1]["stage"] == "rendezvous" and stages[-1]["converged"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("depart, stage", [
+    ("2029-02-01", "target's orbit: 600 monotone iterations, adaptive converges in 14"),
+    ("2030-01-01", "4.3 AU circle: 600 monotone iterations, adaptive converges in 121"),
+    ("2029-04-01", "1.5 -> 2.4 AU circle fails under both barriers; halved steps converge"),
+])
+def test_continuation_recovers_a_stalled_stage(depart, stage):
+    """Dates on which a stage used to fail, leaving the direct method to its hopeless cold
+    search (a tester's runs: over 300 s and over 19 min); measured after the fix: 3627.83 d,
+    3537.51 d, 4191.66 d, 15 to 26 CPU-s each (2026-12-15)."""
+    problem = Rendezvous("jupiter", depart=depart, sail=ESail(1.0))
+    sol = continuation.solve(esail.Direct(), problem)
+    assert sol.verified, (stage, sol.verdict(), sol.info["continuation"])
+    assert 3300.0 < sol.tf_days < 4300.0

@@ -47,11 +47,24 @@ RADIUS_STEP_AU = 1.0
 """Largest radius step between the circular-orbit stages (measured: 1.5, 2.5, ..., 5.2 AU
 takes 87 to 274 IPOPT iterations a stage; a 2 AU first stage did not converge in 600)."""
 
+MIN_RADIUS_STEP_AU = 0.25
+"""A circular stage that fails is retried at the midpoint radius, down to steps of this size
+(the phase homotopy halves its steps likewise). Earth -> Jupiter 2029-04-01: the 1.50 -> 2.43 AU
+stage failed (400 iterations monotone, 200 adaptive); steps of 0.46 AU all converge (75 to 177
+iterations) and the rendezvous verifies (4191.66 d)."""
+
 WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
 """IPOPT settings of the warm-started stages: the adaptive barrier walks away from a
 near-feasible start (the 2.5 AU stage: 420 iterations adaptive, 59 monotone)."""
 
 STAGE_MAX_ITER = 600
+STAGE_STALL_ITER = 400
+"""A warm-started stage not converged after this many iterations is retried from the same start
+with the next barrier setting (:data:`esail.methods.direct.RETRY_BARRIERS`), within
+STAGE_MAX_ITER in all. Earth -> Jupiter 2029-02-01: the target's-orbit stage (phase free) ran
+600 iterations under the monotone barrier without converging, the whole solve then falling to
+the cold candidate search (over 300 s); the adaptive (loqo) barrier from the same start
+converges in 14. The longest converged warm stage measured took 325 iterations."""
 HOMOTOPY_STEPS_PER_PERIOD = 12
 
 
@@ -256,10 +269,12 @@ def solve(direct, problem):
     h_tgt = np.cross(rf, vf)
     h_dep, h_tgt = h_dep / np.linalg.norm(h_dep), h_tgt / np.linalg.norm(h_tgt)
 
-    # 1. Circular orbits of growing radius, phase free.
-    sol = None
+    # 1. Circular orbits of growing radius, phase free; a failed step is halved (see
+    #    MIN_RADIUS_STEP_AU).
+    sol, reached = None, None
     rs = radii(float(np.linalg.norm(r0)), a_target)
-    for R in rs:
+    while rs:
+        R = rs[0]
         lam = R / a_target
         normal = (1.0 - lam) * h_dep + lam * h_tgt
         half = math.pi * R ** 1.5
@@ -274,15 +289,19 @@ def solve(direct, problem):
             view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
             rf_c, vf_c = view.arrival_state(T)
             shape = guesses.cubic_shape(r0, v0, rf_c, vf_c, T, sweep)
-            sol = record(view, cold.solve_shape(view, shape, sweep, verify=False))
+            trial = record(view, cold.solve_shape(view, shape, sweep, verify=False))
         else:
             view = CircularTarget(problem, R, normal, 0.0)
             # The previous stage's arrival azimuth, reached at its flight time.
             phi0 = view.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - view.n * sol.tf
             view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
-            sol = record(view, warm.solve_from_solution(view, sol))
-        if not sol.converged:
-            return finish(sol)
+            trial = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
+        if trial.converged:
+            sol, reached = trial, rs.pop(0)
+        elif sol is not None and R - reached >= 2.0 * MIN_RADIUS_STEP_AU:
+            rs.insert(0, 0.5 * (reached + R))
+        else:
+            return finish(trial)
 
     # 2. The target's own orbit, phase free: start from the shift that puts the target
     #    nearest the previous arrival (the last circle has the target's semi-major axis).
@@ -295,7 +314,7 @@ def solve(direct, problem):
     # (Bounding the total shift to half a period of zero instead, which would shorten some
     # homotopies, made this stage fail on 2031-01-01: 78 iterations, not converged.)
     view = ShiftedTarget(problem, delta0, (-half, half))
-    sol = record(view, warm.solve_from_solution(view, sol))
+    sol = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
     if not sol.converged:
         return finish(sol)
     delta = sol.problem.delta
@@ -306,7 +325,7 @@ def solve(direct, problem):
     while True:
         nxt = math.copysign(max(abs(delta) - step, 0.0), delta)
         target = problem if nxt == 0.0 else ShiftedTarget(problem, nxt, None, fit)
-        trial = warm.solve_from_solution(target, sol)
+        trial = warm.solve_from_solution(target, sol, stall_iter=STAGE_STALL_ITER)
         record(target, trial)
         if trial.converged:
             sol, delta = trial, nxt
