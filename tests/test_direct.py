@@ -220,3 +220,18 @@ def test_mapped_graph_gives_the_same_solve_as_the_inlined_one(earth_mars):
     assert mx.tf_days == pytest.approx(sx.tf_days, rel=1e-9)
     with pytest.raises(esail.InputError, match="graph"):
         esail.Direct(graph="dense")
+
+
+def test_refinement_from_a_coarse_optimum_that_misses_converges():
+    """Earth -> Venus 2029-04-01: the first candidate converges on 30 segments to 435.28 d but
+    misses by 143 km; the re-solve on 52 segments used to leave for an infeasible 303 d point
+    (the CLI then exited 3). Measured after the fix: 434.34 d, 111 iterations, 5.1 km."""
+    from esail.methods import guess
+
+    problem = Rendezvous("venus", depart="2029-04-01", sail=ESail(1.0))
+    method = esail.Direct()
+    coarse = method.solve_from_shape(problem, guess.candidates(problem, problem.sail.ac)[0])
+    assert coarse.converged and not coarse.verified, coarse.verdict()
+    fine = method.refine(problem, coarse)
+    assert fine.verified, fine.info["mesh_refinements"]
+    assert len(fine.kappa) > 30 and abs(fine.tf_days - 434.34) < 1.0

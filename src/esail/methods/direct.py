@@ -42,6 +42,14 @@ RETRY_BARRIERS = (
 """Barrier settings a stalled continuation restart is retried with, in order (those equal to
 the first attempt's are skipped); see :meth:`Direct.solve_from_solution`."""
 
+REFINE_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
+"""IPOPT's barrier for a refinement's re-solve (unless ``ipopt_options`` set one): it starts
+from the coarser optimum interpolated onto the finer mesh, without multipliers, and with IPOPT's
+ordinary initialisation. Earth -> Venus 2029-04-01, 30 -> 52 segments from the 435.28 d optimum
+that missed by 143 km: the adaptive barrier, with or without the primal warm start, and the
+monotone one with it (bound push 1e-9, zero multipliers) all left for an infeasible 303 d point
+(323 to 570 iterations); this setting converges in 111 to 434.34 d, verified (5.1 km)."""
+
 
 @dataclass
 class Direct:
@@ -171,7 +179,10 @@ class Direct:
             if n_new > MAX_SEGMENTS:
                 break
             history.append(_summary(sol))
-            finer = replace(self, segments=n_new).solve_from_solution(problem, sol)
+            finer = replace(self, segments=n_new, ipopt_options={**REFINE_IPOPT, **self.ipopt_options})
+            x_guess, u_guess, c_guess = _guess_from_solution(sol, n_new, self.degree)
+            finer = finer.solve_from_guess(problem, x_guess, u_guess, c_guess)
+            finer.info.update({"revs": sol.info.get("revs"), "warm_start": "solution (finer mesh)"})
             if not finer.converged:
                 history.append(_summary(finer))
                 break
