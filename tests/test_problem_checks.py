@@ -73,3 +73,15 @@ def test_cli_refuses_an_unreachable_target_in_one_line(tmp_path):
     f.write_text(json.dumps({"r0": [1, 0, 0], "v0": [0, 1, 0], "rf": [1, 0, 0], "vf": [0, 1, 0]}))
     res = CliRunner().invoke(app, ["transfer", "--problem", str(f)])
     assert res.exit_code == 2 and "no transfer" in res.output
+
+
+@pytest.mark.parametrize("which", ["v0", "vf"])
+def test_a_hyperbolic_state_is_refused_with_the_escape_speed(which):
+    """A tester's hyperbolic v0 / vf ran over 300 s without an answer; esail handles elliptic
+    orbits only. At 1 AU the escape speed is sqrt(2) AU/TU = 42.1 km/s."""
+    states = dict(ONE_AU_CIRCULAR, rf=[-1.0, 0.0, 0.0], vf=[0.0, -1.0, 0.0])
+    states[which] = [0.0, 1.5 if which == "v0" else -1.5, 0.0]
+    with pytest.raises(InputError, match=f"^{which}: .*42.1"):
+        PointToPoint(**states)
+    states[which] = [0.0, 1.41 if which == "v0" else -1.41, 0.0]  # just below escape: accepted
+    PointToPoint(**states)

@@ -261,6 +261,8 @@ class PointToPoint:
         for key in ("r0", "rf"):
             if np.linalg.norm(getattr(self, key)) < 0.01:
                 raise InputError(f"{key}: the position is within 0.01 AU of the Sun; check the units (AU).")
+        for r_key, v_key in (("r0", "v0"), ("rf", "vf")):
+            _check_bound(r_key, getattr(self, r_key), v_key, getattr(self, v_key))
         _check_max_days(self.max_days)
         self.max_days_used = float(self.max_days) if self.max_days is not None else DEFAULT_MAX_DAYS
         if self.tf_days is not None:
@@ -336,6 +338,24 @@ class PointToPoint:
         except json.JSONDecodeError as exc:
             raise InputError(f"--problem {path}: not valid JSON ({exc}).") from None
         return problem_from_dict(data)
+
+
+def _check_bound(r_key: str, r, v_key: str, v) -> None:
+    """Refuse a parabolic or hyperbolic state: esail handles elliptic orbits only (as its
+    orbital elements do), since its guesses read a revolution count and a flight time off both
+    orbits (:mod:`esail.methods.guess`) and its continuation the target's semi-major axis. (A
+    tester's hyperbolic v0 and vf ran over 300 s without an answer.)"""
+    from .units import VU_KM_S
+
+    rn = float(np.linalg.norm(r))
+    energy = 0.5 * float(v @ v) - 1.0 / rn
+    if energy >= 0.0:
+        escape = math.sqrt(2.0 / rn)
+        raise InputError(
+            f"{v_key}: speed {float(np.linalg.norm(v)):.4g} AU/TU ({float(np.linalg.norm(v)) * VU_KM_S:.2f} "
+            f"km/s) at |{r_key}| = {rn:.4g} AU is not a bound (elliptic) orbit (specific energy "
+            f"{energy:.3g} AU^2/TU^2 >= 0); esail handles elliptic orbits only: give a speed below "
+            f"the local escape speed {escape:.4g} AU/TU ({escape * VU_KM_S:.2f} km/s).")
 
 
 def _same_state(r0, v0, rf, vf) -> bool:
