@@ -154,13 +154,17 @@ def test_bezier_bad_input_is_named(args, word):
 
 
 def test_bezier_infeasible_request_is_reported_not_solved():
-    """0.05 mm/s^2 cannot reach Mars within 200 days: no shape, exit code 1, a clear reason."""
-    res = run("transfer", "earth", "mars", "--depart", "2029-02-01", "--ac", "0.05",
-              "--max-days", "200", "--method", "bezier", "--revs", "0", "--check-points", "40",
-              "--degree", "8", "--json")
+    """2 mm/s^2 does not reach Mars within 200 days (though the angular-momentum bound, 160 d,
+    allows it): no shape, exit code 1, a clear reason. 0.05 mm/s^2 fails that bound (6405 d):
+    refused before any solve, exit code 2."""
+    shape = ("--max-days", "200", "--method", "bezier", "--revs", "0", "--check-points", "40",
+             "--degree", "8", "--json")
+    res = run("transfer", "earth", "mars", "--depart", "2029-02-01", "--ac", "2", *shape)
     assert res.exit_code == 1, res.output
     assert "no feasible shape" in res.output or "infeasible" in res.output
     assert "Traceback" not in res.output
+    res = run("transfer", "earth", "mars", "--depart", "2029-02-01", "--ac", "0.05", *shape)
+    assert res.exit_code == 2 and "no trajectory reaches the target" in res.output, res.output
 
 
 def test_study_degree_json_rows():
