@@ -50,8 +50,8 @@ takes 87 to 274 IPOPT iterations a stage; a 2 AU first stage did not converge in
 MIN_RADIUS_STEP_AU = 0.25
 """A circular stage that fails is retried at the midpoint radius, down to steps of this size
 (the phase homotopy halves its steps likewise). Earth -> Jupiter 2029-04-01: the 1.50 -> 2.43 AU
-stage failed (400 iterations monotone, 200 adaptive); steps of 0.46 AU all converge (75 to 177
-iterations) and the rendezvous verifies (4191.66 d)."""
+stage failed (400 iterations monotone, 200 adaptive); 1.50 -> 1.96 -> 2.43 AU converges (177 and
+172 iterations), the later 0.93 AU steps too, and the rendezvous verifies (4191.66 d)."""
 
 WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
 """IPOPT settings of the warm-started stages: the adaptive barrier walks away from a
