@@ -21,7 +21,8 @@ IPOPT_BOUND_RELAX = 1e-8
 
 
 def test_the_latest_arrival_stays_inside_the_ephemeris():
-    problem = Rendezvous("mars", "2053-01-01")
+    problem = Rendezvous("mars", "2052-09-01")  # the default bound clipped to DE421's end
+    assert problem.max_days_used < 450
     tf_hi = problem.tf_bounds[1] * (1.0 + IPOPT_BOUND_RELAX)
     r, v = problem.arrival_state(tf_hi)  # raised EphemerisRangeError at the old exact clip
     assert np.all(np.isfinite(r)) and np.all(np.isfinite(v))

@@ -240,7 +240,7 @@ def test_rows_read_back_real_booleans(tmp_path):
 
 
 def test_window_past_the_ephemeris_is_refused_before_solving(tmp_path, no_solving):
-    res = runner.invoke(app, ["window", "earth", "mars", "--from", "2053-01-01", "--to", "2054-06-01",
+    res = runner.invoke(app, ["window", "earth", "mars", "--from", "2051-01-01", "--to", "2054-06-01",
                               "--step", "30", "--workers", "1", "--out", str(tmp_path / "w")])
     _one_line_error(res, "--to", "outside the ephemeris")
     res = runner.invoke(app, ["survey", "run", "--targets", "mars", "--from", "1890-01-01", "--to", "1900-01-01",

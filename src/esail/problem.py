@@ -440,12 +440,21 @@ def check_reachable(problem) -> None:
 
     min_days = float(np.min(dh)) / tau * TU_DAYS
     ac_needed = problem.sail.ac_mm_s2 * float(np.min(dh / (tau * t_next)))
-    bound = f"tf_days = {fixed * TU_DAYS:g}" if fixed is not None else f"max_days (--max-days) = {hi * TU_DAYS:g}"
+    if fixed is not None:
+        bound = f"tf_days = {fixed * TU_DAYS:g}"
+    elif getattr(problem, "max_days", None) is not None:
+        bound = f"max_days (--max-days) = {hi * TU_DAYS:g}"
+    else:  # the default bound, perhaps clipped to the ephemeris: say which
+        clipped = hi * TU_DAYS < DEFAULT_MAX_DAYS - 1e-6
+        bound = (f"the flight-time bound of {hi * TU_DAYS:.0f} days ("
+                 + ("the ephemeris ends then" if clipped else "the default") + "; --max-days)")
     raise UnreachableError(
         f"{bound}: no trajectory reaches the target in time with ac_mm_s2 (--ac) = "
         f"{problem.sail.ac_mm_s2:g}. Changing the orbit's angular momentum by {float(np.min(dh)):.3g} "
         f"AU^2/TU takes at least {min_days:.0f} days at the sail's largest torque; use --ac "
-        f"{ac_needed:.3g} or more, or allow more than {min_days:.0f} days.",
+        f"{ac_needed:.3g} or more, or allow more than {min_days:.0f} days"
+        + (" (an earlier departure)." if fixed is None and getattr(problem, "max_days", None) is None
+           and hi * TU_DAYS < DEFAULT_MAX_DAYS - 1e-6 else "."),
         min_days=min_days, max_days=hi * TU_DAYS if fixed is None else fixed * TU_DAYS,
         ac_mm_s2_needed=ac_needed)
 
