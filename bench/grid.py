@@ -32,6 +32,7 @@ import argparse
 import json
 import math
 import os
+import random
 import sqlite3
 import statistics
 import subprocess
@@ -219,6 +220,8 @@ def main() -> None:
     args = ap.parse_args()
 
     cases = rendezvous_cases(args.step_months) + point_cases()
+    # A fixed shuffle: a run stopped part-way (or --limit) still samples every target and kind.
+    random.Random(0).shuffle(cases)
     if args.only:
         cases = [c for c in cases if args.only in c["name"]]
     if args.limit:
