@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from .ephemeris import get_body, list_bodies
 from .epochs import et_to_iso, parse_epoch
-from .errors import ConvergenceError, EphemerisRangeError, EsailError, InputError, UnknownBodyError
+from .errors import (ConvergenceError, EphemerisRangeError, EsailError, InputError, UnknownBodyError,
+                     UnreachableError)
 from .methods import Bezier, Direct, Hybrid
 from .problem import PointToPoint, Rendezvous, problem_from_dict
 from .sail import ESail, PhotonSail, make_sail
@@ -46,6 +47,6 @@ def solve(problem, method=None, *, max_time_s: float | None = None, progress=Non
 
 __all__ = [
     "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
-    "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "et_to_iso",
+    "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "UnreachableError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
 ]
