@@ -34,7 +34,7 @@ __version__ = "0.1.0"
 
 _API = frozenset({
     "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
-    "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "et_to_iso",
+    "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "UnreachableError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
 })
 
