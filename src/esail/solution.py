@@ -375,6 +375,14 @@ def write_companions(json_path: str | Path, render) -> dict:
     return {k: str(out / Path(p).name) for k, p in paths.items()}
 
 
+def probe_writable(directory) -> None:
+    """Create and delete a file in ``directory`` (OSError if that fails): the only test of
+    writability that holds for root too, whom permission bits do not stop."""
+    fd, probe = tempfile.mkstemp(prefix=".esail-probe-", dir=str(directory))
+    os.close(fd)
+    os.unlink(probe)
+
+
 def check_out_dir(out: str | Path | None, name: str = "--out") -> Path | None:
     """Check, before anything is solved, that ``out`` can receive a solution: it is a
     directory or can be created as one, files can be created in it (tried for real with a
@@ -395,9 +403,7 @@ def check_out_dir(out: str | Path | None, name: str = "--out") -> Path | None:
                          "or choose another path.")
     where = p if p.exists() else parent
     try:
-        fd, probe = tempfile.mkstemp(prefix=".esail-probe-", dir=str(where))
-        os.close(fd)
-        os.unlink(probe)
+        probe_writable(where)
     except OSError as exc:
         raise InputError(f"{name} {out}: cannot write files in {where} ({exc.strerror or exc}); "
                          "choose a writable directory.") from None

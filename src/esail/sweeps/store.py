@@ -449,14 +449,11 @@ def check_path(path: str, *, create: bool = True, name: str = "--store") -> None
 
 
 def probe_dir(directory: Path, name: str, path: str) -> None:
-    """Create and delete a file in ``directory``: the only test of writability that holds for
-    root too."""
-    import tempfile
+    """Create and delete a file in ``directory`` (:func:`esail.solution.probe_writable`)."""
+    from ..solution import probe_writable
 
     try:
-        fd, probe = tempfile.mkstemp(prefix=".esail-probe-", dir=str(directory))
-        os.close(fd)
-        os.unlink(probe)
+        probe_writable(directory)
     except OSError as exc:
         raise StoreError(f"{name} {path}: cannot create files in {directory} ({exc.strerror or exc}); "
                          "choose a writable directory.") from None
