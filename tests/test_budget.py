@@ -109,3 +109,30 @@ def test_a_runaway_reintegration_fails_instead_of_hanging(monkeypatch):
     assert not v["passed"] and not sol.verified
     assert "re-integration stopped after" in v["error"]
     assert v["position_miss_km"] == float("inf")
+
+
+def test_a_stage_share_stops_that_stage_only():
+    import time
+
+    with budget.solving(max_time_s=100.0) as run:
+        run.started = time.monotonic() - 50.0  # half the budget gone: a 10 % share is spent
+        with run.share(0.1, "the Bezier stage"):
+            assert run.expired() and not run.exhausted
+            assert budget.stopped_status("User_Requested_Stop").startswith(
+                "stopped: the Bezier stage used its share")
+        assert not run.expired()
+    with budget.solving() as run:  # no budget, no share
+        with run.share(0.1, "x"):
+            assert not run.expired()
+
+
+def test_hybrid_answers_when_its_bezier_stage_gets_no_time(mars, monkeypatch):
+    """The Bezier stage only starts the direct stage: cut short, the answer still verifies."""
+    from esail.methods import hybrid
+
+    monkeypatch.setattr(hybrid, "BEZIER_SHARE", 0.0)
+    sol = esail.solve(mars, esail.Hybrid(), max_time_s=600.0)
+    assert sol.verified and sol.converged
+    assert abs(sol.tf_days - 503.89) < 0.05  # the reference optimum (docs/direct.md)
+    stage = sol.info["bezier"]
+    assert stage is None or stage["iterations"] <= 2 * len(stage["candidates"])

@@ -44,15 +44,36 @@ class Run:
     interrupted: bool = False
     exhausted: bool = False
     stage_name: str = ""
+    share_deadline: float | None = None
+    share_name: str = ""
 
     def elapsed_s(self) -> float:
         return time.monotonic() - self.started
 
     def expired(self) -> bool:
-        """Whether the time budget is spent (then remembered in ``exhausted``)."""
+        """Whether the time budget is spent (then remembered in ``exhausted``), or the share
+        of it that the current stage may use (:meth:`share`)."""
         if not self.exhausted and self.max_time_s is not None and self.elapsed_s() >= self.max_time_s:
             self.exhausted = True
-        return self.exhausted
+        return self.exhausted or self.share_spent()
+
+    def share_spent(self) -> bool:
+        return self.share_deadline is not None and time.monotonic() >= self.share_deadline
+
+    @contextlib.contextmanager
+    def share(self, fraction: float, name: str):
+        """Let the stage inside use at most ``fraction`` of the whole budget (no limit when the
+        solve has none): a stage that only prepares the next (the hybrid's Bezier shapes) must
+        not spend what the stage that answers needs."""
+        if self.max_time_s is None or self.share_deadline is not None:
+            yield
+            return
+        self.share_deadline = self.started + fraction * self.max_time_s
+        self.share_name = name
+        try:
+            yield
+        finally:
+            self.share_deadline = None
 
     def check(self) -> None:
         """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed since the solve began."""
@@ -159,6 +180,8 @@ def stopped_status(status: str) -> str:
     run = current()
     if status == "User_Requested_Stop" and run.exhausted:
         return run.gave_up_status()
+    if status == "User_Requested_Stop" and run.share_spent():
+        return f"stopped: {run.share_name} used its share of the time budget ({run.elapsed_s():.1f} s)"
     return status
 
 

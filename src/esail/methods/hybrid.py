@@ -52,6 +52,13 @@ HYBRID_CHECK_POINTS = DEFAULT_CHECK_POINTS
 uniform points while every point was a constraint row)."""
 
 
+BEZIER_SHARE = 0.1
+"""Share of a solve's time budget the Bezier stage may use (none without a budget): its shapes
+only start the direct stage. A photon sail kept always on spent 1640 iterations and 30 s there
+on an infeasible shape, from which the direct stage then needed 18 iterations; the reference
+transfers' stages take 0.4 s (Mars) to 4.4 s (Dionysus, 1646 iterations)."""
+
+
 RIVAL_MARGIN = 0.05
 """Bezier shapes of another revolution count with a flight time below 1.05 times the best
 (feasible) one's get a direct stage of their own, the better verified result kept. Dionysus
@@ -119,7 +126,8 @@ class Hybrid:
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         shape_problem = _free_throttle(problem)
-        results = self.bezier.solve_shapes(shape_problem)
+        with run.share(BEZIER_SHARE, "the Bezier stage"):
+            results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
         bez_build = self.bezier.build_time(shape_problem)
         bez_solve = sum(r.solve_time_s for r in results)
