@@ -98,3 +98,13 @@ def test_continuation_recovers_a_stalled_stage(depart, stage):
     sol = continuation.solve(esail.Direct(), problem)
     assert sol.verified, (stage, sol.verdict(), sol.info["continuation"])
     assert 3300.0 < sol.tf_days < 4300.0
+
+
+@pytest.mark.slow
+def test_phase_scan_stays_inside_the_ephemeris():
+    """Half of Saturn's period from the arrival reaches past DE421's end (2053-10-09): the
+    target's-orbit stage used to look the target up there and the whole solve ended in an
+    EphemerisRangeError after 27 s (bench/grid.py, exit 2). Now the shifts stay inside."""
+    problem = esail.Rendezvous("saturn", depart="2031-01-01", sail=esail.PhotonSail(ac_mm_s2=2.0, throttle="on"))
+    sol = esail.solve(problem, max_time_s=300)
+    assert sol.verified and sol.converged

@@ -313,7 +313,14 @@ def solve(direct, problem):
     period = 2.0 * math.pi * a_target ** 1.5
     half = 0.5 * period
     r_end = np.asarray(sol.x_nodes)[-1, :3]
-    shifts = np.linspace(-half, half, 721)
+    # Shifts whose arrival epoch the target's ephemeris covers (a day to spare): half of
+    # Saturn's period reaches past DE421's end from a 2031 departure.
+    start, end = problem.tgt_body.span
+    lo = max(-half, (start + DAY_S - problem.et0) / TU_S - sol.tf)
+    hi = min(half, (end - DAY_S - problem.et0) / TU_S - sol.tf)
+    if not lo < hi:
+        return finish(sol)
+    shifts = np.linspace(lo, hi, 721)
     pos = np.array([problem.arrival_state(sol.tf + s)[0] for s in shifts])
     delta0 = float(shifts[int(np.argmin(np.linalg.norm(pos - r_end, axis=1)))])
     # (Bounding the total shift to half a period of zero instead, which would shorten some
@@ -321,7 +328,7 @@ def solve(direct, problem):
     if run.expired():
         return finish(sol)
     run.stage("continuation: the target's orbit, phase free")
-    view = ShiftedTarget(problem, delta0, (-half, half))
+    view = ShiftedTarget(problem, delta0, (lo - delta0, hi - delta0))  # (further shifts)
     sol = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
     if not sol.converged:
         return finish(sol)
