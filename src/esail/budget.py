@@ -196,11 +196,15 @@ class ProgressPrinter:
         self._last = -math.inf
         self._width = 0
 
+    def due(self, elapsed_s: float) -> bool:
+        """Whether an iteration line at this time would be printed (the monitor skips
+        measuring the constraint violation otherwise)."""
+        return elapsed_s - self._last >= self.every_s
+
     def __call__(self, event: dict) -> None:
+        if event.get("event") == "iteration" and not self.due(event["elapsed_s"]):
+            return
         text = self.format(event)
-        if event.get("event") == "iteration":
-            if event["elapsed_s"] - self._last < self.every_s:
-                return
         self._last = event["elapsed_s"]
         if self.tty:
             line = text[:max(20, _columns() - 1)]
@@ -286,7 +290,8 @@ def _monitor_class():
             self._k += 1
             if run.stop_requested():
                 return [1]
-            if run.progress is not None:
+            due = getattr(run.progress, "due", None)
+            if run.progress is not None and (due is None or due(run.elapsed_s())):
                 inf = math.nan
                 if self._lbg is not None and self._lbg.size:
                     g = np.asarray(arg[2]).ravel()
