@@ -23,7 +23,11 @@ is refused counts as correct. Printed: counts per class, the verified fraction o
 that are not refused, every failure with its class and message, p50/p95/max wall time.
 
     .venv/bin/python bench/grid.py [--workers 2] [--step-months 6] [--limit N]
-                                   [--store bench/out/grid.sqlite] [--fresh] [--only SUBSTR]
+                                   [--seed S] [--store bench/out/grid.sqlite] [--fresh]
+                                   [--only SUBSTR] [--report]
+
+``--seed S`` gives the held-out grid: the same targets and sail variants, each departure on a
+random day within its step (the first-of-the-month grid is the one failures were studied on).
 """
 
 from __future__ import annotations
@@ -54,19 +58,27 @@ def asteroids() -> list[str]:
     return [row["name"].lower() for row in json.loads(out.stdout) if row["kind"] == "asteroid"]
 
 
-def dates(step_months: int) -> list[str]:
+def dates(step_months: int, jitter: random.Random | None = None) -> list[str]:
+    """Departures every ``step_months`` over 2028-2034 (the first of the month), or with
+    ``jitter`` each one moved to a random day within its step: the held-out grid, dates no
+    fix was tuned on."""
     out = []
     for year in range(2028, 2035):
         for month in range(1, 13, step_months):
-            out.append(f"{year}-{month:02d}-01")
+            if jitter is None:
+                out.append(f"{year}-{month:02d}-01")
+            else:
+                m = month + jitter.randrange(step_months)
+                out.append(f"{year}-{m:02d}-{jitter.randint(1, 28):02d}")
     return out
 
 
-def rendezvous_cases(step_months: int) -> list[dict]:
+def rendezvous_cases(step_months: int, seed: int | None = None) -> list[dict]:
     cases = []
     targets = PLANETS + asteroids()
+    jitter = None if seed is None else random.Random(seed)
     for i, target in enumerate(targets):
-        for j, date in enumerate(dates(step_months)):
+        for j, date in enumerate(dates(step_months, jitter)):
             ac, throttle, kind = VARIANTS[(i * 5 + j) % len(VARIANTS)]
             name = f"earth>{target} {date} {kind} ac={ac:g} throttle={throttle}"
             args = ["transfer", "earth", target, "--depart", date, "--ac", f"{ac:g}",
@@ -214,12 +226,16 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=120.0, help="each case's --max-time, s")
     ap.add_argument("--limit", type=int, default=None, help="run only the first N cases (after --only)")
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
-    ap.add_argument("--store", default=str(HERE / "out" / "grid.sqlite"))
+    ap.add_argument("--seed", type=int, default=None,
+                    help="held-out grid: each departure moved to a random day within its step")
+    ap.add_argument("--store", default=None, help="default bench/out/grid.sqlite (grid-seedS.sqlite with --seed)")
     ap.add_argument("--fresh", action="store_true", help="forget stored results")
     ap.add_argument("--report", action="store_true", help="print the stored results only")
     args = ap.parse_args()
 
-    cases = rendezvous_cases(args.step_months) + point_cases()
+    if args.store is None:
+        args.store = str(HERE / "out" / ("grid.sqlite" if args.seed is None else f"grid-seed{args.seed}.sqlite"))
+    cases = rendezvous_cases(args.step_months, args.seed) + point_cases()
     # A fixed shuffle: a run stopped part-way (or --limit) still samples every target and kind.
     random.Random(0).shuffle(cases)
     if args.only:
