@@ -121,6 +121,37 @@ def test_each_solution_figure_is_a_drawn_png(dense, name, tmp_path):
     assert_not_blank(img)
 
 
+def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path, monkeypatch):
+    # esail.plots.render: the command forks the renderers before its solve; the PNGs they
+    # write must be the serial ones, and drawn in the workers, not here.
+    import os
+
+    from esail.plots import render
+
+    serial = figures.save_figures(dense, tmp_path / "serial", dpi=40)
+    drawn_by = tmp_path / "pids"
+    own_save = figures.save_png
+
+    def save_png(fig, path, dpi=150):
+        with open(drawn_by, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return own_save(fig, path, dpi=dpi)
+
+    monkeypatch.setattr(figures, "save_png", save_png)  # before the fork: the workers inherit it
+    if not render.start():
+        pytest.skip("no fork or a single CPU: figures render serially")
+    try:
+        forked = figures.save_figures(dense, tmp_path / "forked", dpi=40)
+    finally:
+        render.stop()
+    assert render.executor() is None
+    assert list(forked) == list(figures.SOLUTION_FIGURES)
+    for name in figures.SOLUTION_FIGURES:
+        assert Path(forked[name]).read_bytes() == Path(serial[name]).read_bytes(), name
+    pids = drawn_by.read_text().split()
+    assert len(pids) == len(figures.SOLUTION_FIGURES) and str(os.getpid()) not in pids
+
+
 def test_transfer_is_coloured_by_throttle_and_shows_the_guess(dense, tmp_path):
     img = png_pixels(figures.save_png(figures.top_view(dense), tmp_path / "top.png", dpi=100))
     assert count_near(img, "#b8b8b8") > 50   # coast arcs (kappa = 0) in grey

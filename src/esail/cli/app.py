@@ -243,14 +243,22 @@ def transfer(
     plots = _plot_options(out, report, no_plots)
     from ..budget import ProgressPrinter, solving
 
-    printer = None if quiet else ProgressPrinter()
+    if plots:
+        from ..plots import render
+
+        render.start()  # matplotlib's import in worker processes, beside the solve
     try:
-        with solving(max_time_s=max_time, progress=printer):
-            sol = solver.solve(problem)
+        printer = None if quiet else ProgressPrinter()
+        try:
+            with solving(max_time_s=max_time, progress=printer):
+                sol = solver.solve(problem)
+        finally:
+            if printer is not None:
+                printer.close()
+        paths = sol.write(out, plots=plots, report=report) if out is not None else {}
     finally:
-        if printer is not None:
-            printer.close()
-    paths = sol.write(out, plots=plots, report=report) if out is not None else {}
+        if plots:
+            render.stop()
     if report and out is None:
         paths["report"] = sol.report("report.html")
     summary = _summary(sol, paths)

@@ -438,6 +438,18 @@ def save_figures(source, out_dir, dpi: int = 150) -> dict:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     d = _data(source)
+    from . import render
+
+    pool = render.executor()
+    if pool is not None:  # workers forked before the solve (esail.plots.render.start)
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            jobs = {name: pool.submit(render.render_one, d, name, str(out / f"{name}.png"), dpi)
+                    for name in SOLUTION_FIGURES}
+            return {name: job.result() for name, job in jobs.items()}
+        except BrokenProcessPool:  # a worker died (killed, out of memory): draw them here
+            render.stop()
     paths = {}
     for name in SOLUTION_FIGURES:
         fig = globals()[name](d)
