@@ -111,6 +111,52 @@ def test_a_runaway_reintegration_fails_instead_of_hanging(monkeypatch):
     assert v["position_miss_km"] == float("inf")
 
 
+def test_the_forked_verification_helper_gives_the_same_numbers_and_failures(monkeypatch):
+    """esail.verify.start_worker (esail transfer forks it before the solve): the re-integration
+    runs in the helper, with the same numbers, and its evaluation budget still stops it there."""
+    from pathlib import Path
+
+    from esail import verify
+
+    sol = esail.Solution.from_json(Path(__file__).parent / "data" / "earth_mars_2029.json")
+    here = dict(sol.verify())
+    if not verify.start_worker(force=True):
+        pytest.skip("no fork or a single CPU: the verification runs in this process")
+    try:
+        def not_here(self, t, y):
+            raise AssertionError("the re-integration ran in the parent")
+
+        monkeypatch.setattr(verify._Rhs, "__call__", not_here)  # after the fork: the parent's only
+        assert sol.verify() == here
+        monkeypatch.setattr(verify, "MIN_CALLS", 10)
+        monkeypatch.setattr(verify, "CALLS_PER_SEGMENT", 1)
+        v = sol.verify()
+    finally:
+        verify.stop_worker()
+    assert not v["passed"] and "re-integration stopped after" in v["error"]
+
+
+def test_helpers_fork_only_with_a_spare_cpu_unless_told(monkeypatch):
+    # A forked helper shares its parent's CPU: on a saturated machine it only adds work.
+    import multiprocessing
+
+    from esail import helpers
+
+    if (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("helpers need fork and two CPUs")
+    cpus = os.cpu_count()
+    monkeypatch.delenv("ESAIL_HELPERS", raising=False)
+    monkeypatch.setattr(os, "getloadavg", lambda: (cpus - 0.5, 0.0, 0.0))
+    assert not helpers.allowed() and helpers.allowed(force=True)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.3, 0.0, 0.0))
+    assert helpers.allowed()
+    monkeypatch.setenv("ESAIL_HELPERS", "off")
+    assert not helpers.allowed() and not helpers.allowed(force=True)
+    monkeypatch.setenv("ESAIL_HELPERS", "on")
+    monkeypatch.setattr(os, "getloadavg", lambda: (cpus + 3.0, 0.0, 0.0))
+    assert helpers.allowed()
+
+
 def test_a_stage_share_stops_that_stage_only():
     import time
 

@@ -138,7 +138,7 @@ def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path
         return own_save(fig, path, dpi=dpi)
 
     monkeypatch.setattr(figures, "save_png", save_png)  # before the fork: the workers inherit it
-    if not render.start():
+    if not render.start(force=True):
         pytest.skip("no fork or a single CPU: figures render serially")
     try:
         forked = figures.save_figures(dense, tmp_path / "forked", dpi=40)

@@ -99,10 +99,17 @@ def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
     ``restart``: optional (N+1, 6) node states; when given, segment k starts from restart[k]
     (for defects) instead of the propagated state. Returns the (N+1, 6) states at the nodes,
     and, when ``dense`` > 0, a list of (t, x) samples with ``dense`` points per segment.
+    Runs in the helper process when :func:`start_worker` started one.
     """
+    return _delegate(_propagate_segments, sail, x0, t_nodes, kappa, pitch, clock, restart=restart,
+                     rtol=rtol, atol=atol, dense=dense, max_calls=_call_budget(len(t_nodes) - 1))
+
+
+def _propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart, rtol, atol, dense,
+                        max_calls):
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail), max_calls=_call_budget(len(t_nodes) - 1))
+    rhs = _Rhs(rhs_function(sail), max_calls=max_calls)
     x = np.asarray(x0, dtype=float)
     out = [x.copy()]
     samples = []
@@ -126,11 +133,17 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
     Both run through DOP853 together, one 12-state integration per segment (half the calls of
     two separate passes). Returns the (N+1, 6) path states at the nodes and the (N, 6) end
     states of the segments restarted from the solver's nodes (their differences from
-    ``nodes[1:]`` are the transcription's defects).
+    ``nodes[1:]`` are the transcription's defects). Runs in the helper process when
+    :func:`start_worker` started one.
     """
+    return _delegate(_propagate_with_defects, sail, x0, t_nodes, kappa, pitch, clock, nodes,
+                     rtol=rtol, atol=atol, max_calls=_call_budget(len(t_nodes) - 1))
+
+
+def _propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *, rtol, atol, max_calls):
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail).map(2), width=2, max_calls=_call_budget(len(t_nodes) - 1))
+    rhs = _Rhs(rhs_function(sail).map(2), width=2, max_calls=max_calls)
     x = np.asarray(x0, dtype=float)
     path, ends = [x.copy()], []
     for k in range(len(t_nodes) - 1):
@@ -141,6 +154,59 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
         path.append(x.copy())
         ends.append(sol.y[6:, -1].copy())
     return np.array(path), np.array(ends)
+
+
+# ---------------------------------------------------------------------- the helper process
+_WORKER = {"executor": None}
+
+
+def start_worker(force: bool = False) -> bool:
+    """Fork one helper process that imports SciPy's integrators now, while the caller solves,
+    and then runs :func:`propagate_segments` and :func:`propagate_with_defects` for it
+    (:mod:`esail.helpers`: only with a spare CPU unless ``force``).
+
+    For ``esail transfer``: ``scipy.integrate`` takes about 0.3 s to import (quiet 2-core
+    machine; it pulls in scipy.special, optimize, sparse and linalg), a quarter of the whole
+    command, and the verification is the only part of the command that needs it. The numbers
+    are the same: the same functions run on the same inputs. Returns whether it started;
+    :func:`stop_worker` ends it.
+    """
+    if _WORKER["executor"] is not None:
+        return True
+    from . import helpers
+
+    if not helpers.allowed(force):
+        return False
+    _WORKER["executor"] = helpers.fork_pool(1, _warm)
+    return True
+
+
+def stop_worker() -> None:
+    """End the helper process :func:`start_worker` forked."""
+    executor, _WORKER["executor"] = _WORKER["executor"], None
+    if executor is not None:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _warm() -> None:
+    from .helpers import ignore_sigint
+
+    ignore_sigint()
+    import scipy.integrate  # noqa: F401
+
+
+def _delegate(fn, *args, **kwargs):
+    """``fn(*args, **kwargs)`` in the helper process if one runs (its exceptions re-raised
+    here, IntegrationStalled included), else here."""
+    executor = _WORKER["executor"]
+    if executor is not None:
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return executor.submit(fn, *args, **kwargs).result()
+        except BrokenProcessPool:  # the helper died (killed, out of memory): go on without it
+            stop_worker()
+    return fn(*args, **kwargs)
 
 
 def _call_budget(segments: int) -> int:

@@ -243,10 +243,14 @@ def transfer(
     plots = _plot_options(out, report, no_plots)
     from ..budget import ProgressPrinter, solving
 
-    if plots:
-        from ..plots import render
+    from .. import verify
+    from ..plots import render
 
-        render.start()  # matplotlib's import in worker processes, beside the solve
+    # Helper processes forked now import SciPy's integrators (the verification) and, for
+    # figures, matplotlib while IPOPT runs (docs/figures.md, esail.verify.start_worker).
+    verify.start_worker()
+    if plots:
+        render.start()
     try:
         printer = None if quiet else ProgressPrinter()
         try:
@@ -257,8 +261,8 @@ def transfer(
                 printer.close()
         paths = sol.write(out, plots=plots, report=report) if out is not None else {}
     finally:
-        if plots:
-            render.stop()
+        render.stop()
+        verify.stop_worker()
     if report and out is None:
         paths["report"] = sol.report("report.html")
     summary = _summary(sol, paths)

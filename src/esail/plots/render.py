@@ -1,43 +1,35 @@
-"""PNG figures rendered in worker processes started before the solve.
+"""PNG figures rendered in worker processes forked before the solve (:mod:`esail.helpers`).
 
-Rendering is most of the cost of ``esail transfer --out DIR`` with figures: on a quiet 2-core
-machine matplotlib's import takes about 0.4 s and each of the six solution figures about
-0.3 s (the constrained layout is about two thirds of it), against about 1.3 s for the whole
-command without figures. CasADi holds the GIL while IPOPT runs, so a thread cannot overlap the
-import with the solve; processes can. :func:`start` forks ``RENDER_WORKERS`` processes that
-import matplotlib while the caller solves; :func:`esail.plots.figures.save_figures` then hands
-them one figure each, as they come free, and the files are the same bytes as a serial render
-(the same code draws them). Without :func:`start` (or where ``fork`` is not available),
-figures render serially in the calling process, as before.
+Rendering is most of the cost of ``esail transfer --out DIR`` with figures: matplotlib's
+import takes about 0.4 s and each of the six solution figures about 0.3 s (quiet 2-core
+machine; the constrained layout is about two thirds of a figure), against about 1.3 s for the
+whole command without figures. :func:`start` forks ``RENDER_WORKERS`` processes that import
+matplotlib while the caller solves; :func:`esail.plots.figures.save_figures` then hands them
+one figure each, as they come free. The files are the same bytes as a serial render (the same
+code draws them). Without :func:`start`, figures render serially in the calling process.
 """
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-
 RENDER_WORKERS = 2
-"""Worker processes :func:`start` forks: the six figures split into two halves of about the
-same cost, one per core of the 2-core machines the command is measured on (bench/user_path.py:
-3.3 s -> see docs/figures.md for the measurement)."""
+"""Worker processes :func:`start` forks: one per core of the 2-core machines the command is
+measured on; the six figures cost about the same, so each draws about three."""
 
 _POOL = {"executor": None}
 
 
-def start(workers: int = RENDER_WORKERS) -> bool:
+def start(workers: int = RENDER_WORKERS, force: bool = False) -> bool:
     """Fork ``workers`` processes that import matplotlib now, for a later
     :func:`esail.plots.figures.save_figures`. Returns whether they were started (not with
-    fewer than two workers, one CPU, or no ``fork``). Idempotent; :func:`stop` ends them."""
+    fewer than two workers, nor when :func:`esail.helpers.allowed` says no: no ``fork``, one
+    CPU, no spare CPU unless ``force``). Idempotent; :func:`stop` ends them."""
     if _POOL["executor"] is not None:
         return True
-    if workers < 2 or (os.cpu_count() or 1) < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return False
-    from concurrent.futures import ProcessPoolExecutor
+    from .. import helpers
 
-    executor = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
-                                   initializer=_warm)
-    executor.submit(_ready)  # with fork every worker starts (and imports) on the first task
-    _POOL["executor"] = executor
+    if workers < 2 or not helpers.allowed(force):
+        return False
+    _POOL["executor"] = helpers.fork_pool(workers, _warm)
     return True
 
 
@@ -56,18 +48,16 @@ def executor():
 def _warm() -> None:
     """Worker start-up: ignore Ctrl-C (the parent handles it and ends the pool), import
     what drawing needs."""
-    import signal
+    from .. import verify
+    from ..helpers import ignore_sigint
 
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    ignore_sigint()
+    verify._WORKER["executor"] = None  # the parent's verification helper, inherited: not ours
     import matplotlib.backends.backend_agg  # noqa: F401
     import matplotlib.figure  # noqa: F401
     import mpl_toolkits.mplot3d  # noqa: F401
 
     from . import figures  # noqa: F401
-
-
-def _ready() -> None:
-    return None
 
 
 def render_one(data, name: str, path: str, dpi: int) -> str:
