@@ -8,8 +8,10 @@ Prints the median of --repeat runs of
   a fresh process (start-up and imports included);
 * command with figures: the same without --no-plots (the six PNGs);
 
-with the flight time and IPOPT iterations of the in-process run, and the load average. Not
-part of the test suite; on a shared machine quote the medians with the load.
+with the flight time and IPOPT iterations of the in-process run, the command's own CPU time
+(its critical path on a quiet machine, where the helper processes it forks run on another CPU;
+see esail.helpers) and the load average. Not part of the test suite; on a shared machine quote
+the medians with the load. ``ESAIL_HELPERS=on|off`` in the environment forces the helpers.
 
     .venv/bin/python bench/user_path.py [--repeat 5] [--only inproc,noplots,figures]
 """
@@ -43,18 +45,28 @@ def in_process(repeat: int) -> tuple[list[float], object]:
     return walls, sol
 
 
-def command(repeat: int, extra: list[str]) -> list[float]:
-    walls = []
+# ``python -m esail`` that also reports its own CPU time (all its threads, not the helper
+# processes it forks) on exit: on a quiet machine the helpers run on the other CPU, so the
+# command's own CPU time is its critical path, which a loaded machine's wall time hides.
+_WRAPPER = ("import atexit, runpy, sys, time\n"
+            "atexit.register(lambda: sys.stderr.write('\\nBENCH_CPU %.6f\\n' % time.process_time()))\n"
+            "sys.argv = ['esail', *sys.argv[1:]]\n"
+            "runpy.run_module('esail', run_name='__main__', alter_sys=True)\n")
+
+
+def command(repeat: int, extra: list[str]) -> tuple[list[float], list[float]]:
+    walls, cpus = [], []
     with tempfile.TemporaryDirectory(prefix="esail-bench-") as tmp:
         for i in range(repeat):
             out = os.path.join(tmp, f"run{i}")
             t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-m", "esail", *COMMAND, "--out", out, *extra],
+            proc = subprocess.run([sys.executable, "-c", _WRAPPER, *COMMAND, "--out", out, *extra],
                                   capture_output=True, text=True)
             walls.append(time.perf_counter() - t0)
             if proc.returncode != 0:
                 raise SystemExit(f"esail exited {proc.returncode}: {proc.stderr.strip()[-500:]}")
-    return walls
+            cpus.append(float(proc.stderr.rsplit("BENCH_CPU", 1)[1].split()[0]))
+    return walls, cpus
 
 
 def show(label: str, walls: list[float], note: str = "") -> None:
@@ -74,10 +86,11 @@ def main():
         b = sol.info.get("bezier") or {}
         show("in-process", walls, f"  {sol.tf_days:.2f} d, {'verified' if sol.verified else 'NOT verified'}, "
                                   f"Bezier {b.get('iterations')} + direct {sol.iterations} iterations")
-    if "noplots" in parts:
-        show("command --no-plots", command(args.repeat, ["--no-plots"]))
-    if "figures" in parts:
-        show("command with figures", command(args.repeat, []))
+    for part, label, extra in (("noplots", "command --no-plots", ["--no-plots"]),
+                               ("figures", "command with figures", [])):
+        if part in parts:
+            walls, cpus = command(args.repeat, extra)
+            show(label, walls, f"; its own CPU median {statistics.median(cpus):.3f} s")
     print(f"load average after {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
