@@ -165,9 +165,10 @@ def start_worker(force: bool = False) -> bool:
     and then runs :func:`propagate_segments` and :func:`propagate_with_defects` for it
     (:mod:`esail.helpers`: only with a spare CPU unless ``force``).
 
-    For ``esail transfer``: ``scipy.integrate`` takes about 0.3 s to import (quiet 2-core
-    machine; it pulls in scipy.special, optimize, sparse and linalg), a quarter of the whole
-    command, and the verification is the only part of the command that needs it. The numbers
+    For ``esail transfer``: importing ``scipy.integrate`` pulls in scipy.special, optimize,
+    sparse and linalg, and the verification is the only part of the command that needs it;
+    moving it here takes the command's own CPU time from 1.39 s to 1.02 s (Earth -> Mars
+    2029-02-01 --no-plots, bench/user_path.py medians of 5). The numbers
     are the same: the same functions run on the same inputs. Returns whether it started;
     :func:`stop_worker` ends it.
     """

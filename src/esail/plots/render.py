@@ -1,8 +1,8 @@
 """PNG figures rendered in worker processes forked before the solve (:mod:`esail.helpers`).
 
-Rendering is most of the cost of ``esail transfer --out DIR`` with figures: matplotlib's
-import takes about 0.4 s and each of the six solution figures about 0.3 s (quiet 2-core
-machine; the constrained layout is about two thirds of a figure), against about 1.3 s for the
+Rendering is most of the cost of ``esail transfer --out DIR`` with figures (2-core machine at
+load 1-2: matplotlib's import 0.8 s, each of the six solution figures 0.35-0.65 s, of which the
+constrained layout is about two thirds: 0.12-0.17 s without it), against 1.4-1.6 s for the
 whole command without figures. :func:`start` forks ``RENDER_WORKERS`` processes that import
 matplotlib while the caller solves; :func:`esail.plots.figures.save_figures` then hands them
 one figure each, as they come free. The files are the same bytes as a serial render (the same
