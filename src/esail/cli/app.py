@@ -243,14 +243,26 @@ def transfer(
     plots = _plot_options(out, report, no_plots)
     from ..budget import ProgressPrinter, solving
 
-    printer = None if quiet else ProgressPrinter()
+    from .. import verify
+    from ..plots import render
+
+    # Helper processes forked now import SciPy's integrators (the verification) and, for
+    # figures, matplotlib while IPOPT runs (docs/figures.md, esail.verify.start_worker).
+    verify.start_worker()
+    if plots:
+        render.start()
     try:
-        with solving(max_time_s=max_time, progress=printer):
-            sol = solver.solve(problem)
+        printer = None if quiet else ProgressPrinter()
+        try:
+            with solving(max_time_s=max_time, progress=printer):
+                sol = solver.solve(problem)
+        finally:
+            if printer is not None:
+                printer.close()
+        paths = sol.write(out, plots=plots, report=report) if out is not None else {}
     finally:
-        if printer is not None:
-            printer.close()
-    paths = sol.write(out, plots=plots, report=report) if out is not None else {}
+        render.stop()
+        verify.stop_worker()
     if report and out is None:
         paths["report"] = sol.report("report.html")
     summary = _summary(sol, paths)
