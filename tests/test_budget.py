@@ -136,6 +136,26 @@ def test_the_forked_verification_helper_gives_the_same_numbers_and_failures(monk
     assert not v["passed"] and "re-integration stopped after" in v["error"]
 
 
+def test_ctrl_c_ends_a_busy_helper_at_once_not_after_its_task():
+    """esail transfer ends its helpers with kill=True on Ctrl-C or an error: a helper ignores
+    SIGINT, so waiting for its task (a re-integration can run for seconds) held the
+    interrupted command up (a 20 s task: 19 s)."""
+    import time
+
+    from esail import verify
+
+    if not verify.start_worker(force=True):
+        pytest.skip("no fork or a single CPU")
+    executor = verify._WORKER["executor"]
+    task = executor.submit(time.sleep, 60)
+    while not task.running():
+        time.sleep(0.01)
+    processes = list(executor._processes.values())
+    verify.stop_worker(kill=True)
+    assert processes and not any(p.is_alive() for p in processes)
+    assert not task.done() or task.exception() is not None  # never ran to its end
+
+
 def test_helpers_fork_only_with_a_spare_cpu_unless_told(monkeypatch):
     # A forked helper shares its parent's CPU: on a saturated machine it only adds work.
     import multiprocessing

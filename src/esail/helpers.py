@@ -54,6 +54,23 @@ def fork_pool(workers: int, initializer):
     return pool
 
 
+def end_pool(executor, kill: bool = False) -> None:
+    """End a pool from :func:`fork_pool`: let running tasks finish (idle workers end at once),
+    or with ``kill`` (Ctrl-C, an error) terminate the workers now. A helper ignores SIGINT and
+    a re-integration can run for seconds, so waiting would hold up Ctrl-C (measured: a 20 s
+    task kept the interrupted command alive 19 s)."""
+    if not kill:
+        executor.shutdown(wait=True, cancel_futures=True)
+        return
+    terminate = getattr(executor, "terminate_workers", None)  # Python 3.14+
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        process.terminate()
+    executor.shutdown(wait=True, cancel_futures=True)
+
+
 def ignore_sigint() -> None:
     """In a helper: Ctrl-C is the parent's to handle (it ends the helpers)."""
     import signal

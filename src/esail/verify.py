@@ -182,11 +182,14 @@ def start_worker(force: bool = False) -> bool:
     return True
 
 
-def stop_worker() -> None:
-    """End the helper process :func:`start_worker` forked."""
+def stop_worker(kill: bool = False) -> None:
+    """End the helper process :func:`start_worker` forked (``kill``: now, not after its task:
+    :func:`esail.helpers.end_pool`)."""
     executor, _WORKER["executor"] = _WORKER["executor"], None
     if executor is not None:
-        executor.shutdown(wait=True, cancel_futures=True)
+        from . import helpers
+
+        helpers.end_pool(executor, kill)
 
 
 def _warm() -> None:

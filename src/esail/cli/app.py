@@ -260,6 +260,10 @@ def transfer(
             if printer is not None:
                 printer.close()
         paths = sol.write(out, plots=plots, report=report) if out is not None else {}
+    except BaseException:  # Ctrl-C or an error: the helpers' work is moot, end them now
+        render.stop(kill=True)
+        verify.stop_worker(kill=True)
+        raise
     finally:
         render.stop()
         verify.stop_worker()

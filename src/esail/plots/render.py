@@ -33,11 +33,14 @@ def start(workers: int = RENDER_WORKERS, force: bool = False) -> bool:
     return True
 
 
-def stop() -> None:
-    """End the workers :func:`start` forked (idle ones at once)."""
+def stop(kill: bool = False) -> None:
+    """End the workers :func:`start` forked (idle ones at once; ``kill``: busy ones too,
+    :func:`esail.helpers.end_pool`)."""
     executor, _POOL["executor"] = _POOL["executor"], None
     if executor is not None:
-        executor.shutdown(wait=True, cancel_futures=True)
+        from .. import helpers
+
+        helpers.end_pool(executor, kill)
 
 
 def executor():
