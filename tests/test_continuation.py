@@ -108,3 +108,20 @@ def test_phase_scan_stays_inside_the_ephemeris():
     problem = esail.Rendezvous("saturn", depart="2031-01-01", sail=esail.PhotonSail(ac_mm_s2=2.0, throttle="on"))
     sol = esail.solve(problem, max_time_s=300)
     assert sol.verified and sol.converged
+
+
+def test_a_stage_at_the_flight_time_bound_ends_the_solve_with_the_reason():
+    """The phase-free transfer to the first circle (1.47 AU) takes 517 d with a photon sail of
+    1 mm/s^2 always on (measured); with a 450-day bound it runs into the bound, and the solve
+    stops there with the reason instead of halving steps and running the cold search (before:
+    both, to the end of the budget)."""
+    problem = Rendezvous("saturn", depart="2030-01-01", max_days=450,
+                         sail=esail.PhotonSail(ac_mm_s2=1.0, throttle="on"))
+    sol = esail.solve(problem, esail.Direct(), max_time_s=60)
+    assert not sol.converged
+    assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 450 days")
+    assert "--max-days" in sol.solver_status and "--ac" in sol.solver_status
+    assert sol.info["continuation_bound"]["bound_days"] == pytest.approx(450.0)
+    assert sol.tf_days >= continuation.BOUND_FRACTION * 450.0
+    assert "candidates" not in sol.info  # the cold search did not run
+    assert len(sol.info["continuation"]) == 1

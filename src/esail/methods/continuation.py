@@ -68,6 +68,20 @@ the cold candidate search (over 300 s); the adaptive (loqo) barrier from the sam
 converges in 14. The longest converged warm stage measured took 325 iterations."""
 HOMOTOPY_STEPS_PER_PERIOD = 12
 
+BOUND_FRACTION = 0.98
+"""A phase-free stage that fails with its last iterate's flight time past this fraction of the
+flight-time bound has run into the bound (:func:`_at_bound`): the continuation stops there and
+says so, without halving the step or running the direct method's cold search. Measured (grid,
+2026-12-15): the phase-free transfers to Saturn's distance that failed ended their last iterate
+at 98.5 % to 100 % of the bound (E-sail 1 and 2 mm/s^2: the 8.64 AU circle at 7207 of 7300 d and
+7110 of 7220 d, after the 8.19 AU circle took 7238 and 7137 d; photon sail 1 mm/s^2 always on:
+the 7.73 AU circle at 7271 d after 7.29 AU took 6951 d); halving the step then only spent 10-40
+s to run into it again, and the cold search that followed reached no feasible point in the rest
+of the budget (124 iterations, constraint violation still 0.97). Not a proof that no rendezvous
+exists: a stage tracks one family of local optima (Saturn, photon sail 2 mm/s^2: 7070 d to the
+9.08 AU circle from 2028, free throttle, against a 6257 d rendezvous always on from 2031), hence
+the result is "not converged" with the reason, never a refusal."""
+
 
 def applies(problem) -> bool:
     """Whether :func:`solve` is the direct method's first path for ``problem``."""
@@ -233,6 +247,38 @@ class ShiftedTarget(_View):
         return f"{self.base.tgt_body.name} {self.delta * TU_DAYS:.1f} d later"
 
 
+def _at_bound(problem, sol) -> bool:
+    """Whether a phase-free stage ran into the flight-time bound: failed with its last iterate
+    past BOUND_FRACTION of it, or converged with the bound active (a day to spare). A converged
+    stage short of the bound stops nothing: a later stage may still fit (the 2028 photon-sail
+    stages above went from 7.74 to 8.63 AU in 214 d, 3 % of the bound, on another family)."""
+    hi = problem.tf_bounds[1]
+    if not np.isfinite(sol.tf):
+        return False
+    return sol.tf >= (hi - DAY_S / TU_S if sol.converged else BOUND_FRACTION * hi)
+
+
+def _bound_limited(problem, sol, view, a_target: float, reached):
+    """``sol`` (a phase-free stage at the flight-time bound), its status saying why the
+    continuation stops: no rendezvous found within the bound, and what would allow one."""
+    bound_days = problem.tf_bounds[1] * TU_DAYS
+    where = (f"the circular orbit of {view.R:.2f} AU" if isinstance(view, CircularTarget)
+             else f"{problem.tgt_body.name}'s orbit")
+    before = ""
+    if reached is not None and isinstance(reached.problem, CircularTarget):
+        before = f" (the {reached.problem.R:.2f} AU circle took {reached.tf_days:.0f} d)"
+    sol.converged = False
+    sol.solver_status = (
+        f"no feasible rendezvous found within the flight-time bound of {bound_days:.0f} days: "
+        f"the continuation's phase-free transfer to {where} (the target's semi-major axis is "
+        f"{a_target:.2f} AU) ran into the bound{before}, and a rendezvous takes at least as long "
+        f"as a transfer to the target's orbit; allow more days (--max-days, up to the "
+        f"ephemeris's end) or use a larger --ac")
+    sol.info["continuation_bound"] = {"bound_days": bound_days, "stage_tf_days": sol.tf_days,
+                                      "stage": where, "target_sma_au": a_target}
+    return sol
+
+
 # ----------------------------------------------------------------------------- the recipe
 def solve(direct, problem):
     """Run the stages with ``direct``'s settings; return the true rendezvous's Solution.
@@ -301,6 +347,8 @@ def solve(direct, problem):
             phi0 = view.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - view.n * sol.tf
             view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
             trial = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
+        if _at_bound(problem, trial):
+            return finish(_bound_limited(problem, trial, view, a_target, sol))
         if trial.converged:
             sol, reached = trial, rs.pop(0)
         elif sol is not None and R - reached >= 2.0 * MIN_RADIUS_STEP_AU:
@@ -329,7 +377,10 @@ def solve(direct, problem):
         return finish(sol)
     run.stage("continuation: the target's orbit, phase free")
     view = ShiftedTarget(problem, delta0, (lo - delta0, hi - delta0))  # (further shifts)
+    previous = sol
     sol = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
+    if _at_bound(problem, sol):
+        return finish(_bound_limited(problem, sol, view, a_target, previous))
     if not sol.converged:
         return finish(sol)
     delta = sol.problem.delta
@@ -361,4 +412,4 @@ def solve(direct, problem):
     return finish(sol)
 
 
-__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY"]
+__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY", "BOUND_FRACTION"]

@@ -116,7 +116,9 @@ class Direct:
 
             if continuation.applies(problem):
                 sol = continuation.solve(self, problem)
-                if sol.verified:
+                if sol.verified or "continuation_bound" in sol.info:
+                    # A phase-free stage ran into the flight-time bound: the cold search below
+                    # is no way round it (continuation.BOUND_FRACTION).
                     return sol
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
