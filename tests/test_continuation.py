@@ -125,3 +125,20 @@ def test_a_stage_at_the_flight_time_bound_ends_the_solve_with_the_reason():
     assert sol.tf_days >= continuation.BOUND_FRACTION * 450.0
     assert "candidates" not in sol.info  # the cold search did not run
     assert len(sol.info["continuation"]) == 1
+
+
+@pytest.mark.slow
+def test_saturn_at_1_mm_s2_reports_the_flight_time_bound():
+    """Earth -> Saturn 2033-01-01, E-sail 1 mm/s^2 (bench/grid.py): the phase-free transfers take
+    490 d to the 1.47 AU circle ... 7238 d to 8.19 AU, and the 8.63 AU circle runs into the
+    7300-day bound. Before: halved steps, then the cold search, given up at 120 s; now the
+    reason, in 26 s on the loaded 2-core machine (2026-12-15)."""
+    problem = Rendezvous("saturn", depart="2033-01-01", sail=ESail(1.0))
+    sol = esail.solve(problem, max_time_s=120)
+    assert not sol.converged
+    assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 7300 days")
+    assert "candidates" not in sol.info  # no cold search
+    stages = sol.info["continuation"]
+    assert not stages[-1]["converged"] and stages[-1]["tf_days"] >= continuation.BOUND_FRACTION * 7300.0
+    # The circles reached before already took most of the bound.
+    assert max(s["tf_days"] for s in stages if s["converged"]) > 6500.0

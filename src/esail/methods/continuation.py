@@ -267,13 +267,18 @@ def _bound_limited(problem, sol, view, a_target: float, reached):
     before = ""
     if reached is not None and isinstance(reached.problem, CircularTarget):
         before = f" (the {reached.problem.R:.2f} AU circle took {reached.tf_days:.0f} d)"
+    from ..problem import DEFAULT_MAX_DAYS
+
+    if getattr(problem, "max_days", None) is None and bound_days < DEFAULT_MAX_DAYS - 1e-6:
+        fix = "the ephemeris ends then: depart earlier or use a larger --ac"
+    else:
+        fix = "allow more days (--max-days, up to the ephemeris's end) or use a larger --ac"
     sol.converged = False
     sol.solver_status = (
         f"no feasible rendezvous found within the flight-time bound of {bound_days:.0f} days: "
         f"the continuation's phase-free transfer to {where} (the target's semi-major axis is "
         f"{a_target:.2f} AU) ran into the bound{before}, and a rendezvous takes at least as long "
-        f"as a transfer to the target's orbit; allow more days (--max-days, up to the "
-        f"ephemeris's end) or use a larger --ac")
+        f"as a transfer to the target's orbit; {fix}")
     sol.info["continuation_bound"] = {"bound_days": bound_days, "stage_tf_days": sol.tf_days,
                                       "stage": where, "target_sma_au": a_target}
     return sol
