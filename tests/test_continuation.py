@@ -142,3 +142,13 @@ def test_saturn_at_1_mm_s2_reports_the_flight_time_bound():
     assert not stages[-1]["converged"] and stages[-1]["tf_days"] >= continuation.BOUND_FRACTION * 7300.0
     # The circles reached before already took most of the bound.
     assert max(s["tf_days"] for s in stages if s["converged"]) > 6500.0
+
+
+def test_only_a_nearly_circular_target_lets_a_circle_stand_for_its_orbit():
+    """A circle at the bound stops the solve only where the circles stand in for the target's
+    orbit: Jupiter and Saturn, not an eccentric asteroid (Toutatis, perihelion 0.94 AU) or Mars."""
+    ecc = {t: continuation._target_ecc(Rendezvous(t, depart="2032-01-01", sail=ESail(2.0)))
+           for t in ("jupiter", "saturn", "toutatis", "mars")}
+    assert ecc["jupiter"] <= continuation.NEAR_CIRCULAR_ECC and ecc["saturn"] <= continuation.NEAR_CIRCULAR_ECC
+    assert ecc["toutatis"] == pytest.approx(0.62, abs=0.01)
+    assert ecc["mars"] > continuation.NEAR_CIRCULAR_ECC and ecc["toutatis"] > continuation.NEAR_CIRCULAR_ECC

@@ -82,6 +82,14 @@ exists: a stage tracks one family of local optima (Saturn, photon sail 2 mm/s^2:
 9.08 AU circle from 2028, free throttle, against a 6257 d rendezvous always on from 2031), hence
 the result is "not converged" with the reason, never a refusal."""
 
+NEAR_CIRCULAR_ECC = 0.06
+"""A circular stage at the bound stops the solve only for a target whose orbit is at most this
+eccentric (Jupiter 0.048, Saturn 0.053): the circles stand in for the target's orbit, and a
+rendezvous takes at least as long as a transfer to that orbit, only where the orbit is nearly
+the circle. The path also takes eccentric targets at 2 mm/s^2 (Toutatis: e = 0.62, perihelion
+0.94 AU, a rendezvous in 573 d; Mars 0.093, Vesta 0.089), whose orbit may be reached before the
+circle at its semi-major axis; for them a stage at the bound is left to the old course."""
+
 
 def applies(problem) -> bool:
     """Whether :func:`solve` is the direct method's first path for ``problem``."""
@@ -247,6 +255,12 @@ class ShiftedTarget(_View):
         return f"{self.base.tgt_body.name} {self.delta * TU_DAYS:.1f} d later"
 
 
+def _target_ecc(problem) -> float:
+    rf, vf = problem.arrival_state(0.0)
+    e_vec = np.cross(vf, np.cross(rf, vf)) / MU - rf / np.linalg.norm(rf)
+    return float(np.linalg.norm(e_vec))
+
+
 def _at_bound(problem, sol) -> bool:
     """Whether a phase-free stage ran into the flight-time bound: failed with its last iterate
     past BOUND_FRACTION of it, or converged with the bound active (a day to spare). A converged
@@ -326,6 +340,7 @@ def solve(direct, problem):
     run = budget.current()
     sol, reached = None, None
     rs = radii(float(np.linalg.norm(r0)), a_target)
+    near_circular = _target_ecc(problem) <= NEAR_CIRCULAR_ECC
     while rs:
         if sol is not None and run.expired():
             return finish(sol)
@@ -352,7 +367,7 @@ def solve(direct, problem):
             phi0 = view.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - view.n * sol.tf
             view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
             trial = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
-        if _at_bound(problem, trial):
+        if near_circular and _at_bound(problem, trial):
             return finish(_bound_limited(problem, trial, view, a_target, sol))
         if trial.converged:
             sol, reached = trial, rs.pop(0)
