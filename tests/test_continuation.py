@@ -152,3 +152,29 @@ def test_only_a_nearly_circular_target_lets_a_circle_stand_for_its_orbit():
     assert ecc["jupiter"] <= continuation.NEAR_CIRCULAR_ECC and ecc["saturn"] <= continuation.NEAR_CIRCULAR_ECC
     assert ecc["toutatis"] == pytest.approx(0.62, abs=0.01)
     assert ecc["mars"] > continuation.NEAR_CIRCULAR_ECC and ecc["toutatis"] > continuation.NEAR_CIRCULAR_ECC
+
+
+def test_a_failed_continuation_to_a_giant_planet_is_the_answer(monkeypatch, jupiter):
+    """Where the continuation fails on Jupiter or Saturn, the cold search after it has never
+    converged (continuation.is_final): its failure, naming the stage, is the answer. The
+    continuation is stubbed here; the cold search, if it ran, would call guesses.candidates."""
+    from esail.methods import direct as direct_module
+
+    def failed(method, problem):
+        sol = esail.Solution.__new__(esail.Solution)
+        sol.converged, sol.verification, sol.info = False, None, {}
+        sol.solver_status = "Maximum_Iterations_Exceeded (the continuation's stage: circular orbit R = 1.94 AU)"
+        return sol
+
+    def no_cold_search(*args, **kwargs):
+        raise AssertionError("the cold search ran")
+
+    monkeypatch.setattr(continuation, "solve", failed)
+    monkeypatch.setattr(direct_module.guesses, "candidates", no_cold_search)
+    sol = esail.Direct()._solve(jupiter)
+    assert not sol.converged and "circular orbit R = 1.94 AU" in sol.solver_status
+    # An eccentric target keeps the cold search.
+    toutatis = Rendezvous("toutatis", depart="2032-01-01", sail=ESail(2.0))
+    assert continuation.applies(toutatis)
+    with pytest.raises(AssertionError, match="the cold search ran"):
+        esail.Direct()._solve(toutatis)

@@ -255,6 +255,17 @@ class ShiftedTarget(_View):
         return f"{self.base.tgt_body.name} {self.delta * TU_DAYS:.1f} d later"
 
 
+def is_final(problem, sol) -> bool:
+    """Whether the continuation's unverified ``sol`` is the direct method's answer, its cold
+    search (the cubic guesses) skipped: a stage ran into the flight-time bound, or the target is
+    a nearly circular far orbit (NEAR_CIRCULAR_ECC: Jupiter, Saturn), where the cold search has
+    never converged: Earth -> Jupiter at 1 mm/s^2 over 300 s and 19 min (a tester's runs), and in
+    the grid of 2026-12-15 none of the 6 Jupiter and Saturn cases in which it ran after a failed
+    continuation (Saturn 2028, photon sail 2 mm/s^2: 124 iterations in 55 s, the constraint
+    violation still 0.97), while the 3 verified ones on this path came from the continuation."""
+    return "continuation_bound" in sol.info or _target_ecc(problem) <= NEAR_CIRCULAR_ECC
+
+
 def _target_ecc(problem) -> float:
     rf, vf = problem.arrival_state(0.0)
     e_vec = np.cross(vf, np.cross(rf, vf)) / MU - rf / np.linalg.norm(rf)
@@ -322,6 +333,8 @@ def solve(direct, problem):
         return sol
 
     def finish(sol):
+        if not sol.converged and stages and not sol.solver_status.startswith(("no feasible", "gave up")):
+            sol.solver_status += f" (the continuation's stage: {stages[-1]['stage']})"
         sol.info["continuation"] = stages
         sol.info["warm_start"] = "phase-free continuation"
         sol.info["continuation_wall_time_s"] = time.perf_counter() - t_start
@@ -432,4 +445,4 @@ def solve(direct, problem):
     return finish(sol)
 
 
-__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY", "BOUND_FRACTION"]
+__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY", "BOUND_FRACTION", "is_final"]

@@ -116,10 +116,8 @@ class Direct:
 
             if continuation.applies(problem):
                 sol = continuation.solve(self, problem)
-                if sol.verified or "continuation_bound" in sol.info:
-                    # A phase-free stage ran into the flight-time bound: the cold search below
-                    # is no way round it (continuation.BOUND_FRACTION).
-                    return sol
+                if sol.verified or continuation.is_final(problem, sol):
+                    return sol  # the cold search below is no way round it there
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]
