@@ -108,3 +108,73 @@ def test_phase_scan_stays_inside_the_ephemeris():
     problem = esail.Rendezvous("saturn", depart="2031-01-01", sail=esail.PhotonSail(ac_mm_s2=2.0, throttle="on"))
     sol = esail.solve(problem, max_time_s=300)
     assert sol.verified and sol.converged
+
+
+def test_a_stage_at_the_flight_time_bound_ends_the_solve_with_the_reason():
+    """The phase-free transfer to the first circle (1.47 AU) takes 517 d with a photon sail of
+    1 mm/s^2 always on (measured); with a 450-day bound it runs into the bound, and the solve
+    stops there with the reason instead of halving steps and running the cold search (before:
+    both, to the end of the budget)."""
+    problem = Rendezvous("saturn", depart="2030-01-01", max_days=450,
+                         sail=esail.PhotonSail(ac_mm_s2=1.0, throttle="on"))
+    sol = esail.solve(problem, esail.Direct(), max_time_s=60)
+    assert not sol.converged
+    assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 450 days")
+    assert "--max-days" in sol.solver_status and "--ac" in sol.solver_status
+    assert sol.info["continuation_bound"]["bound_days"] == pytest.approx(450.0)
+    assert sol.tf_days >= continuation.BOUND_FRACTION * 450.0
+    assert "candidates" not in sol.info  # the cold search did not run
+    assert len(sol.info["continuation"]) == 1
+
+
+@pytest.mark.slow
+def test_saturn_at_1_mm_s2_reports_the_flight_time_bound():
+    """Earth -> Saturn 2033-01-01, E-sail 1 mm/s^2 (bench/grid.py): the phase-free transfers take
+    490 d to the 1.47 AU circle ... 7238 d to 8.19 AU, and the 8.63 AU circle runs into the
+    7300-day bound. Before: halved steps, then the cold search, given up at 120 s; now the
+    reason, in 26 s on the loaded 2-core machine (2026-12-15)."""
+    problem = Rendezvous("saturn", depart="2033-01-01", sail=ESail(1.0))
+    sol = esail.solve(problem, max_time_s=120)
+    assert not sol.converged
+    assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 7300 days")
+    assert "candidates" not in sol.info  # no cold search
+    stages = sol.info["continuation"]
+    assert not stages[-1]["converged"] and stages[-1]["tf_days"] >= continuation.BOUND_FRACTION * 7300.0
+    # The circles reached before already took most of the bound.
+    assert max(s["tf_days"] for s in stages if s["converged"]) > 6500.0
+
+
+def test_only_a_nearly_circular_target_lets_a_circle_stand_for_its_orbit():
+    """A circle at the bound stops the solve only where the circles stand in for the target's
+    orbit: Jupiter and Saturn, not an eccentric asteroid (Toutatis, perihelion 0.94 AU) or Mars."""
+    ecc = {t: continuation._target_ecc(Rendezvous(t, depart="2032-01-01", sail=ESail(2.0)))
+           for t in ("jupiter", "saturn", "toutatis", "mars")}
+    assert ecc["jupiter"] <= continuation.NEAR_CIRCULAR_ECC and ecc["saturn"] <= continuation.NEAR_CIRCULAR_ECC
+    assert ecc["toutatis"] == pytest.approx(0.62, abs=0.01)
+    assert ecc["mars"] > continuation.NEAR_CIRCULAR_ECC and ecc["toutatis"] > continuation.NEAR_CIRCULAR_ECC
+
+
+def test_a_failed_continuation_to_a_giant_planet_is_the_answer(monkeypatch, jupiter):
+    """Where the continuation fails on Jupiter or Saturn, the cold search after it has never
+    converged (continuation.is_final): its failure, naming the stage, is the answer. The
+    continuation is stubbed here; the cold search, if it ran, would call guesses.candidates."""
+    from esail.methods import direct as direct_module
+
+    def failed(method, problem):
+        sol = esail.Solution.__new__(esail.Solution)
+        sol.converged, sol.verification, sol.info = False, None, {}
+        sol.solver_status = "Maximum_Iterations_Exceeded (the continuation's stage: circular orbit R = 1.94 AU)"
+        return sol
+
+    def no_cold_search(*args, **kwargs):
+        raise AssertionError("the cold search ran")
+
+    monkeypatch.setattr(continuation, "solve", failed)
+    monkeypatch.setattr(direct_module.guesses, "candidates", no_cold_search)
+    sol = esail.Direct()._solve(jupiter)
+    assert not sol.converged and "circular orbit R = 1.94 AU" in sol.solver_status
+    # An eccentric target keeps the cold search.
+    toutatis = Rendezvous("toutatis", depart="2032-01-01", sail=ESail(2.0))
+    assert continuation.applies(toutatis)
+    with pytest.raises(AssertionError, match="the cold search ran"):
+        esail.Direct()._solve(toutatis)
