@@ -110,7 +110,6 @@ class Direct:
             return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
-        sail = problem.sail
         if self.revs is None and self.segments is None:
             from . import continuation  # thrust-dominated far targets (docs/direct.md)
 
@@ -118,6 +117,12 @@ class Direct:
                 sol = continuation.solve(self, problem)
                 if sol.verified:
                     return sol
+        return self.solve_guesses(problem)
+
+    def solve_guesses(self, problem) -> Solution:
+        """The candidate search alone: the cubic guesses of a few revolution counts, the best
+        refined until it verifies (:meth:`solve` without its continuation path)."""
+        sail = problem.sail
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]

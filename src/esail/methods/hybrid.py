@@ -21,6 +21,7 @@ from .. import budget
 from ..solution import Solution
 from ..units import TU_DAYS
 from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
+from . import throttle
 from .direct import Direct
 
 
@@ -120,7 +121,7 @@ class Hybrid:
             # A thrust-dominated far target: no Bezier shape is a usable warm start there
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
             # the direct method's phase-free continuation is the path (docs/direct.md).
-            sol = self._cold_direct().solve(problem)
+            sol = self._far_target(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
@@ -154,7 +155,19 @@ class Hybrid:
             other = self._from_shape(problem, rival)
             if _better(other, sol):
                 sol = other
-        if not (sol.verified and sol.converged) and self.fallback and not run.expired():
+        if not (sol.verified and sol.converged) and throttle.applies(problem) and not run.expired():
+            # An always-on sail: the free-throttle shape is a poor start for it (docs/robustness.md);
+            # the free-throttle direct solution from the same shape, its throttle floor raised.
+            run.stage(f"hybrid: free-throttle direct stage from the Bezier shape ({best.revs} revolutions)")
+            free = self._from_shape(shape_problem, best)
+            if free.converged:
+                other = throttle.solve(self.direct, problem, free)
+                if _better(other, sol) or not other.converged:
+                    sol = other
+                    if _measured_infeasible(sol):
+                        stage["throttle_homotopy"] = "stopped short: no cold fallback"
+        if (not (sol.verified and sol.converged) and self.fallback and not run.expired()
+                and not _measured_infeasible(sol)):
             run.stage("hybrid: fallback, the direct method's own guesses")
             cold = self._cold_direct().solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
@@ -187,6 +200,31 @@ class Hybrid:
             sol = direct.refine(problem, sol)
         sol.method = self.to_dict()
         return sol
+
+    def _far_target(self, problem) -> Solution:
+        """The continuation path; for an always-on sail whose own continuation fails, the
+        free-throttle one and the throttle homotopy from it (Earth -> Psyche 2028, E-sail
+        2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses after 85 s
+        more; the free throttle verifies in 12 s), the cold guesses last."""
+        from . import continuation
+
+        cold = self._cold_direct()
+        if not throttle.applies(problem):
+            return cold.solve(problem)
+        sol = continuation.solve(cold, problem)
+        run = budget.current()
+        if sol.verified or run.expired():
+            return sol
+        run.stage("hybrid: free-throttle continuation for the always-on sail")
+        free = continuation.solve(cold, throttle.free_throttle(problem))
+        if free.converged and not run.expired():
+            other = throttle.solve(self.direct, problem, free)
+            if _better(other, sol) or not other.converged:
+                sol = other
+        if sol.verified or _measured_infeasible(sol) or run.expired():
+            return sol
+        other = cold.solve_guesses(problem)
+        return other if _better(other, sol) else sol
 
     def _cold_direct(self) -> Direct:
         """The direct method with its own defaults (the warm stage's settings removed), for
@@ -227,6 +265,11 @@ def _rivals(results, best, margin: float) -> list:
 def _better(a: Solution, b: Solution) -> bool:
     """Order: :attr:`Solution.rank`."""
     return a.rank < b.rank
+
+
+def _measured_infeasible(sol: Solution) -> bool:
+    """The throttle homotopy stopped short of the always-on sail (:func:`throttle.solve`)."""
+    return (not sol.converged) and sol.solver_status.startswith("infeasible with the sail always on")
 
 
 def _free_throttle(problem):
