@@ -18,10 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import budget
+from ..sail import ESail
 from ..solution import Solution
 from ..units import TU_DAYS
-from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
 from . import throttle
+from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
 from .direct import Direct
 
 
@@ -126,7 +127,7 @@ class Hybrid:
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
-        shape_problem = _free_throttle(problem)
+        shape_problem = throttle.free_throttle(problem)
         with run.share(BEZIER_SHARE, "the Bezier stage"):
             results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
@@ -155,19 +156,7 @@ class Hybrid:
             other = self._from_shape(problem, rival)
             if _better(other, sol):
                 sol = other
-        if not (sol.verified and sol.converged) and throttle.applies(problem) and not run.expired():
-            # An always-on sail: the free-throttle shape is a poor start for it (docs/robustness.md);
-            # the free-throttle direct solution from the same shape, its throttle floor raised.
-            run.stage(f"hybrid: free-throttle direct stage from the Bezier shape ({best.revs} revolutions)")
-            free = self._from_shape(shape_problem, best)
-            if free.converged:
-                other = throttle.solve(self.direct, problem, free)
-                if _better(other, sol) or not other.converged:
-                    sol = other
-                    if _measured_infeasible(sol):
-                        stage["throttle_homotopy"] = "stopped short: no cold fallback"
-        if (not (sol.verified and sol.converged) and self.fallback and not run.expired()
-                and not _measured_infeasible(sol)):
+        if not (sol.verified and sol.converged) and self.fallback and not run.expired():
             run.stage("hybrid: fallback, the direct method's own guesses")
             cold = self._cold_direct().solve(problem)
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
@@ -202,29 +191,40 @@ class Hybrid:
         return sol
 
     def _far_target(self, problem) -> Solution:
-        """The continuation path; for an always-on sail whose own continuation fails, the
-        free-throttle one and the throttle homotopy from it (Earth -> Psyche 2028, E-sail
-        2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses after 85 s
-        more; the free throttle verifies in 12 s), the cold guesses last."""
+        """The continuation path. For an always-on sail whose own continuation fails, the
+        free-throttle continuation and the throttle homotopy from it (Earth -> Psyche 2028,
+        E-sail 2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses
+        after 85 s more; the free throttle verifies in 12 s), the cold guesses last unless the
+        homotopy stopped short (E-sail only). For the photon sail the always-on continuation stays first:
+        run first, the homotopy landed on longer flights where it verifies (2 mm/s^2: Ceres
+        2029 1444 d against 1116 d, Mars 2029 422 d against 382 d). For the E-sail it is
+        skipped: its circular-orbit stages failed at every always-on case measured (Psyche,
+        Lutetia, Dionysus 2032: 20-51 s each; the grid's E-sail cases verified always on by
+        this path came from the cold guesses after it)."""
         from . import continuation
 
         cold = self._cold_direct()
         if not throttle.applies(problem):
             return cold.solve(problem)
-        sol = continuation.solve(cold, problem)
         run = budget.current()
-        if sol.verified or run.expired():
-            return sol
+        sol = None
+        if not isinstance(problem.sail, ESail):
+            sol = continuation.solve(cold, problem)
+            if sol.verified or run.expired():
+                return sol
         run.stage("hybrid: free-throttle continuation for the always-on sail")
         free = continuation.solve(cold, throttle.free_throttle(problem))
         if free.converged and not run.expired():
             other = throttle.solve(self.direct, problem, free)
-            if _better(other, sol) or not other.converged:
+            if sol is None or _better(other, sol) or not other.converged:
                 sol = other
-        if sol.verified or _measured_infeasible(sol) or run.expired():
+        # The cold guesses never solved an always-on E-sail case the homotopy stopped short on
+        # (Psyche, Lutetia, Vesta, Pallas at 2 mm/s^2: 30-90 s each, Infeasible_Problem_Detected).
+        stop = sol is not None and isinstance(problem.sail, ESail) and _stopped_short(sol)
+        if sol is not None and (sol.verified or stop or run.expired()):
             return sol
         other = cold.solve_guesses(problem)
-        return other if _better(other, sol) else sol
+        return other if sol is None or _better(other, sol) else sol
 
     def _cold_direct(self) -> Direct:
         """The direct method with its own defaults (the warm stage's settings removed), for
@@ -267,17 +267,9 @@ def _better(a: Solution, b: Solution) -> bool:
     return a.rank < b.rank
 
 
-def _measured_infeasible(sol: Solution) -> bool:
+def _stopped_short(sol: Solution) -> bool:
     """The throttle homotopy stopped short of the always-on sail (:func:`throttle.solve`)."""
-    return (not sol.converged) and sol.solver_status.startswith("infeasible with the sail always on")
-
-
-def _free_throttle(problem):
-    """The problem itself, or for an always-on sail a copy with a free throttle (same cap):
-    a Bezier shape can only be a warm start there, and the direct stage restores the mode."""
-    if problem.sail.throttle != "on":
-        return problem
-    return dataclasses.replace(problem, sail=dataclasses.replace(problem.sail, throttle="free"))
+    return (not sol.converged) and sol.solver_status.startswith(throttle.STOPPED_SHORT)
 
 
 __all__ = ["Hybrid"]

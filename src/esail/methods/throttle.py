@@ -44,6 +44,12 @@ setting (:meth:`Direct.solve_from_solution`), within STAGE_MAX_ITER in all. The 
 stages measured took at most 35 iterations."""
 
 
+STOPPED_SHORT = "no feasible always-on trajectory found"
+"""How the status of a homotopy that stopped short of floor 1 begins (the CLI prints such a
+status as the reason). Not a proof: the hybrid then skips only its cold guesses, which had
+never solved such a case (each ended Infeasible_Problem_Detected, 30-90 s)."""
+
+
 @dataclass(frozen=True)
 class _FlooredESail(ESail):
     """The E-sail with kappa in [floor, 1] and |d| in [floor, 1]: floor 0 is the free throttle
@@ -138,10 +144,10 @@ def solve(direct, problem, free_sol):
         sol = last if last is not None and last.problem is problem else _as_failed(problem, prev, last)
         if not run.expired():
             sol.solver_status = (
-                f"infeasible with the sail always on (measured, not proved): raising the throttle floor from "
-                f"the free-throttle optimum ({free_sol.tf_days:.1f} d) stopped at {reached:.3g} "
-                f"({prev.tf_days:.1f} d; {floor:.3g} did not converge): an always-on sail's thrust "
-                f"cannot fall below that floor; try --throttle free")
+                f"{STOPPED_SHORT} (not proved impossible): a floor on the throttle raised from "
+                f"the free-throttle optimum ({free_sol.tf_days:.1f} d) reached {reached:.3g} "
+                f"({prev.tf_days:.1f} d), not {floor:.3g}; always on is a floor of 1. "
+                f"Try --throttle free")
     sol.info["throttle_homotopy"] = stages
     sol.info["warm_start"] = "throttle homotopy from the free-throttle solution"
     return sol

@@ -1,0 +1,63 @@
+"""The throttle homotopy (esail.methods.throttle): an always-on sail reached from the free
+throttle by raising a floor on the throttle."""
+
+import math
+
+import pytest
+
+import esail
+from esail import budget
+from esail.methods import throttle
+from esail.methods.hybrid import warm_stage
+from esail.problem import Rendezvous
+from esail.sail import ESail, PhotonSail
+
+
+def test_floored_views_span_free_to_always_on():
+    on = Rendezvous("mars", depart="2029-02-01", sail=ESail(2.0, throttle="on", alpha_max_deg=70.0))
+    assert throttle.floored(on, 1.0) is on
+    view = throttle.floored(on, 0.4)
+    sail = view.sail
+    assert sail.kappa_bounds == (0.4, 1.0)
+    assert not sail.lifted  # the lifted cone has no |d| floor
+    assert (sail.ac_mm_s2, sail.alpha_max_deg) == (2.0, 70.0)
+    dd_row = sail.nlp_constraints(1.0, [0.6, 0.0, 0.0])[0]
+    assert dd_row[1:] == pytest.approx((0.16, 1.0))  # |d|^2 in [floor^2, 1]
+    photon = throttle.floored(Rendezvous("mars", depart="2029-02-01",
+                                         sail=PhotonSail(1.0, throttle="on")), 0.5).sail
+    assert photon.kappa_bounds == (0.5, 1.0)
+    # One NLP graph serves every floor, and none is mistaken for the user's free-throttle NLP.
+    assert throttle.floored(on, 0.2).sail.to_dict() == sail.to_dict() != ESail(2.0, alpha_max_deg=70.0).to_dict()
+    assert throttle.free_throttle(on).sail == ESail(2.0, throttle="free", alpha_max_deg=70.0)
+
+
+def test_homotopy_reaches_the_always_on_optimum_of_earth_mars():
+    # The hybrid's own always-on answer for this problem is 562.65 d (2026-12-15, verified);
+    # the free throttle's is 503.89 d. The homotopy from the latter must land on the former.
+    on = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0, throttle="on"))
+    free = esail.solve(throttle.free_throttle(on))
+    assert free.verified and free.tf_days == pytest.approx(503.89, abs=0.05)
+    with budget.solving():
+        sol = throttle.solve(warm_stage(), on, free)
+    assert sol.problem is on and sol.converged and sol.verified, sol.solver_status
+    assert sol.tf_days == pytest.approx(562.65, abs=0.05)
+    floors = [s["floor"] for s in sol.info["throttle_homotopy"]]
+    assert floors[-1] == 1.0 and all(s["converged"] for s in sol.info["throttle_homotopy"])
+    # The flight time grows with the floor: a stronger floor only removes choices.
+    days = [s["tf_days"] for s in sol.info["throttle_homotopy"]]
+    assert all(b >= a - 0.01 for a, b in zip(days, days[1:]))
+
+
+@pytest.mark.slow
+def test_always_on_esail_at_psyche_stops_short_with_the_reason():
+    # Earth -> Psyche 2028-01-01, E-sail 2 mm/s^2 always on: before the homotopy, 99 s of
+    # Infeasible_Problem_Detected from every start. The free throttle verifies (1299 d); the
+    # floors stop near 0.4 (flight time climbing: 1313 d at 0.3, 1384 d at 0.4).
+    problem = Rendezvous("psyche", depart="2028-01-01", sail=ESail(2.0, throttle="on"))
+    sol = esail.solve(problem, max_time_s=120)
+    assert not sol.converged
+    assert sol.solver_status.startswith(throttle.STOPPED_SHORT), sol.solver_status
+    stages = sol.info["throttle_homotopy"]
+    reached = max((s["floor"] for s in stages if s["converged"]), default=0.0)
+    assert 0.25 <= reached < 1.0
+    assert math.isfinite(sol.tf_days)
