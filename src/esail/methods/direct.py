@@ -17,6 +17,7 @@ Why this transcription (see docs/direct.md for the measurements):
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -42,6 +43,14 @@ RETRY_BARRIERS = (
 )
 """Barrier settings a stalled continuation restart is retried with, in order (those equal to
 the first attempt's are skipped); see :meth:`Direct.solve_from_solution`."""
+
+OTHER_GUESSES_SHARE = 0.5
+"""Once a guess has converged, the other guesses may run only until this share of the solve's
+time budget is spent (none without a budget), so that the converged one's mesh refinement
+still has time. Earth -> Didymos 2028-01-01, photon sail 0.5 mm/s^2: the 1-revolution guess
+converged at 22 s (314 km miss on 34 segments), then the 3-revolution guess took the rest of
+the 120 s (iterations of 5 s each under inertia corrections), and the converged flight was
+returned unrefined and unverified."""
 
 REFINE_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
 """IPOPT's barrier for a refinement's re-solve (unless ``ipopt_options`` set one): it starts
@@ -133,9 +142,13 @@ class Direct:
         for i, cand in enumerate(cands):
             if sols and run.expired():
                 break
+            rival = any(s.converged for s in sols)
+            if rival and run.max_time_s is not None and run.elapsed_s() >= OTHER_GUESSES_SHARE * run.max_time_s:
+                break
             run.stage(f"direct: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
             # Verification (a DOP853 re-integration) waits until a candidate could be kept.
-            sol = self.solve_from_shape(problem, cand, max_iter=iter_cap, verify=False)
+            with run.share(OTHER_GUESSES_SHARE, "the other guesses") if rival else contextlib.nullcontext():
+                sol = self.solve_from_shape(problem, cand, max_iter=iter_cap, verify=False)
             if i == 0 and sol.converged:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
                 # needs many times the iterations of the natural one is a far worse optimum.
