@@ -61,3 +61,40 @@ def test_always_on_esail_at_psyche_stops_short_with_the_reason():
     reached = max((s["floor"] for s in stages if s["converged"]), default=0.0)
     assert 0.25 <= reached < 1.0
     assert math.isfinite(sol.tf_days)
+
+
+def test_other_guesses_leave_the_converged_guess_time_to_refine(monkeypatch):
+    # Earth -> Didymos 2028, photon sail 0.5 mm/s^2: the first guess converged unverified and
+    # a slow 3-revolution guess took the rest of the budget, so it was never refined. Here a
+    # stub first guess converges at once and the second runs until the budget stops it.
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from esail.methods import direct as direct_mod
+
+    started, stopped = [], []
+
+    def fake_shape_solve(self, problem, cand, max_iter=None, verify=True, **_):
+        run = budget.current()
+        started.append(run.elapsed_s())
+        converged = not started[:-1]
+        while not converged and not run.expired():
+            pass  # IPOPT's iteration monitor asks the same question
+        stopped.append(run.elapsed_s())
+        return SimpleNamespace(converged=converged, tf=1.0, tf_days=58.1, kappa=np.ones(3),
+                               verification=None, verified=False, iterations=5,
+                               solve_time_s=0.0, info={})
+
+    def fake_refine_best(self, problem, sols, tried):
+        stopped.append(("refine", budget.current().elapsed_s()))
+        return sols[0]
+
+    monkeypatch.setattr(direct_mod.Direct, "solve_from_shape", fake_shape_solve)
+    monkeypatch.setattr(direct_mod.Direct, "_refine_best", fake_refine_best)
+    problem = Rendezvous("didymos", depart="2028-01-01", sail=PhotonSail(0.5))
+    with budget.solving(max_time_s=1.0):
+        direct_mod.Direct(candidates=3).solve_guesses(problem)
+    assert len(started) == 2  # the third guess does not start once the share is spent
+    assert stopped[1] == pytest.approx(direct_mod.OTHER_GUESSES_SHARE, abs=0.1)
+    assert stopped[2][0] == "refine" and stopped[2][1] < 0.8  # time left to refine
