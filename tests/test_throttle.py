@@ -98,3 +98,22 @@ def test_other_guesses_leave_the_converged_guess_time_to_refine(monkeypatch):
     assert len(started) == 2  # the third guess does not start once the share is spent
     assert stopped[1] == pytest.approx(direct_mod.OTHER_GUESSES_SHARE, abs=0.1)
     assert stopped[2][0] == "refine" and stopped[2][1] < 0.8  # time left to refine
+
+
+def test_a_failed_continuation_stage_is_not_taken_for_the_answer(monkeypatch):
+    # Earth -> Pallas 2028, photon sail 2 mm/s^2 always on: the 1.80 AU circle's stage (600
+    # iterations, unconverged) verified against its circle and was returned as the answer;
+    # the problem's own paths now follow (the throttle homotopy verifies it, 1338.05 d).
+    from types import SimpleNamespace
+
+    from esail.methods import continuation
+    from esail.methods import direct as direct_mod
+
+    problem = Rendezvous("pallas", depart="2028-01-01", sail=PhotonSail(2.0, throttle="on"))
+    view_answer = SimpleNamespace(verified=True, converged=False, problem=object())
+    guesses_answer = SimpleNamespace(verified=False, converged=False, problem=problem)
+    monkeypatch.setattr(continuation, "solve", lambda method, p: view_answer)
+    monkeypatch.setattr(direct_mod.Direct, "solve_guesses", lambda self, p: guesses_answer)
+    assert continuation.applies(problem)
+    with budget.solving():
+        assert direct_mod.Direct()._solve(problem) is guesses_answer

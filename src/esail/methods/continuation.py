@@ -80,6 +80,14 @@ def applies(problem) -> bool:
     return a is not None and a > 1.5 * float(np.linalg.norm(r0)) and problem.sail.ac * a >= THRUST_TO_GRAVITY
 
 
+def solved(sol, problem) -> bool:
+    """Whether :func:`solve`'s answer verifies as a solution of ``problem`` itself: when a
+    stage fails, the answer is that stage's, a view of the problem, and it may verify as such
+    (Earth -> Pallas 2028, photon sail 2 mm/s^2 always on: the 1.80 AU circle's stage, 600
+    iterations unconverged, verified against its circle and was returned as the answer)."""
+    return sol.verified and sol.problem is problem
+
+
 def _target_sma(problem):
     rf, vf = problem.arrival_state(0.0)
     energy = 0.5 * float(vf @ vf) - MU / float(np.linalg.norm(rf))

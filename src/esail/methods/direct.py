@@ -124,7 +124,7 @@ class Direct:
 
             if continuation.applies(problem):
                 sol = continuation.solve(self, problem)
-                if sol.verified:
+                if continuation.solved(sol, problem):
                     return sol
         return self.solve_guesses(problem)
 

@@ -210,11 +210,14 @@ class Hybrid:
         sol = None
         if not isinstance(problem.sail, ESail):
             sol = continuation.solve(cold, problem)
-            if sol.verified or run.expired():
+            if continuation.solved(sol, problem) or run.expired():
                 return sol
+            if sol.problem is not problem:
+                sol = None  # a failed stage's answer, a view of the problem: no rival
         run.stage("hybrid: free-throttle continuation for the always-on sail")
-        free = continuation.solve(cold, throttle.free_throttle(problem))
-        if free.converged and not run.expired():
+        free_problem = throttle.free_throttle(problem)
+        free = continuation.solve(cold, free_problem)
+        if free.converged and free.problem is free_problem and not run.expired():
             other = throttle.solve(self.direct, problem, free)
             if sol is None or _better(other, sol) or not other.converged:
                 sol = other
