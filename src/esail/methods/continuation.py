@@ -102,6 +102,14 @@ def applies(problem) -> bool:
     return a is not None and a > 1.5 * float(np.linalg.norm(r0)) and problem.sail.ac * a >= THRUST_TO_GRAVITY
 
 
+def solved(sol, problem) -> bool:
+    """Whether :func:`solve`'s answer verifies as a solution of ``problem`` itself: when a
+    stage fails, the answer is that stage's, a view of the problem, and it may verify as such
+    (Earth -> Pallas 2028, photon sail 2 mm/s^2 always on: the 1.80 AU circle's stage, 600
+    iterations unconverged, verified against its circle and was returned as the answer)."""
+    return sol.verified and sol.problem is problem
+
+
 def _target_sma(problem):
     rf, vf = problem.arrival_state(0.0)
     energy = 0.5 * float(vf @ vf) - MU / float(np.linalg.norm(rf))
@@ -333,6 +341,10 @@ def solve(direct, problem):
         return sol
 
     def finish(sol):
+        if sol.problem is not problem:
+            # A stage's answer (budget spent, or a stage failed) solves a view of the problem,
+            # and may even verify against it: it is no answer to the user's problem.
+            sol.converged, sol.verification = False, None
         if not sol.converged and stages and not sol.solver_status.startswith(("no feasible", "gave up")):
             sol.solver_status += f" (the continuation's stage: {stages[-1]['stage']})"
         sol.info["continuation"] = stages

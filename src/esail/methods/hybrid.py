@@ -18,8 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import budget
+from ..sail import ESail
 from ..solution import Solution
 from ..units import TU_DAYS
+from . import throttle
 from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
 from .direct import Direct
 
@@ -120,12 +122,12 @@ class Hybrid:
             # A thrust-dominated far target: no Bezier shape is a usable warm start there
             # (Earth -> Jupiter's is infeasible and the direct stage from it does not converge);
             # the direct method's phase-free continuation is the path (docs/direct.md).
-            sol = self._cold_direct().solve(problem)
+            sol = self._far_target(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
-        shape_problem = _free_throttle(problem)
+        shape_problem = throttle.free_throttle(problem)
         with run.share(BEZIER_SHARE, "the Bezier stage"):
             results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
@@ -188,6 +190,46 @@ class Hybrid:
         sol.method = self.to_dict()
         return sol
 
+    def _far_target(self, problem) -> Solution:
+        """The continuation path. For an always-on sail whose own continuation fails, the
+        free-throttle continuation and the throttle homotopy from it (Earth -> Psyche 2028,
+        E-sail 2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses
+        after 85 s more; the free throttle verifies in 12 s), the cold guesses last unless the
+        homotopy stopped short (E-sail only). For the photon sail the always-on continuation stays first:
+        run first, the homotopy landed on longer flights where it verifies (2 mm/s^2: Ceres
+        2029 1444 d against 1116 d, Mars 2029 422 d against 382 d). For the E-sail it is
+        skipped: its circular-orbit stages failed at every always-on case measured (Psyche,
+        Lutetia, Dionysus 2032: 20-51 s each; the grid's E-sail cases verified always on by
+        this path came from the cold guesses after it)."""
+        from . import continuation
+
+        cold = self._cold_direct()
+        if not throttle.applies(problem):
+            return cold.solve(problem)
+        run = budget.current()
+        sol = None
+        if not isinstance(problem.sail, ESail):
+            sol = continuation.solve(cold, problem)
+            if continuation.solved(sol, problem) or "continuation_bound" in sol.info or run.expired():
+                return sol  # (the bound: a free throttle would reach the target's orbit no sooner)
+            if sol.problem is not problem:
+                sol = None  # a failed stage's answer, a view of the problem: no rival
+        run.stage("hybrid: free-throttle continuation for the always-on sail")
+        free_problem = throttle.free_throttle(problem)
+        free = continuation.solve(cold, free_problem)
+        if free.converged and free.problem is free_problem and not run.expired():
+            other = throttle.solve(self.direct, problem, free)
+            if sol is None or _better(other, sol) or not other.converged:
+                sol = other
+        # The cold guesses never solved an always-on E-sail case the homotopy stopped short on
+        # (Psyche, Lutetia, Vesta, Pallas at 2 mm/s^2: 30-90 s each, Infeasible_Problem_Detected).
+        stop = sol is not None and isinstance(problem.sail, ESail) and _stopped_short(sol)
+        if sol is not None and (sol.verified or stop or run.expired()
+                                or continuation.is_final(problem, sol)):
+            return sol
+        other = cold.solve_guesses(problem)
+        return other if sol is None or _better(other, sol) else sol
+
     def _cold_direct(self) -> Direct:
         """The direct method with its own defaults (the warm stage's settings removed), for
         the cold fallback and the continuation path."""
@@ -229,12 +271,9 @@ def _better(a: Solution, b: Solution) -> bool:
     return a.rank < b.rank
 
 
-def _free_throttle(problem):
-    """The problem itself, or for an always-on sail a copy with a free throttle (same cap):
-    a Bezier shape can only be a warm start there, and the direct stage restores the mode."""
-    if problem.sail.throttle != "on":
-        return problem
-    return dataclasses.replace(problem, sail=dataclasses.replace(problem.sail, throttle="free"))
+def _stopped_short(sol: Solution) -> bool:
+    """The throttle homotopy stopped short of the always-on sail (:func:`throttle.solve`)."""
+    return (not sol.converged) and sol.solver_status.startswith(throttle.STOPPED_SHORT)
 
 
 __all__ = ["Hybrid"]
