@@ -110,7 +110,7 @@ def test_a_failed_continuation_stage_is_not_taken_for_the_answer(monkeypatch):
     from esail.methods import direct as direct_mod
 
     problem = Rendezvous("pallas", depart="2028-01-01", sail=PhotonSail(2.0, throttle="on"))
-    view_answer = SimpleNamespace(verified=True, converged=False, problem=object())
+    view_answer = SimpleNamespace(verified=True, converged=False, problem=object(), info={})
     guesses_answer = SimpleNamespace(verified=False, converged=False, problem=problem)
     monkeypatch.setattr(continuation, "solve", lambda method, p: view_answer)
     monkeypatch.setattr(direct_mod.Direct, "solve_guesses", lambda self, p: guesses_answer)
