@@ -136,3 +136,69 @@ def test_hybrid_answers_when_its_bezier_stage_gets_no_time(mars, monkeypatch):
     assert abs(sol.tf_days - 503.89) < 0.5  # the reference family (503.89 d, docs/direct.md), within 0.1 %
     stage = sol.info["bezier"]
     assert stage is None or stage["iterations"] <= 2 * len(stage["candidates"])
+
+
+def _slow_nlp(stall_s: float):
+    """x^2 + y^2 subject to x + y = 1, whose objective evaluation stalls for ``stall_s``
+    seconds from its sixth call on: an IPOPT iteration that outlasts any budget."""
+    import time
+
+    import casadi as ca
+
+    class Slow(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.calls = 0
+            self.construct("slow", {"enable_fd": True})
+
+        def get_n_in(self):
+            return 1
+
+        def get_n_out(self):
+            return 1
+
+        def get_sparsity_in(self, i):
+            return ca.Sparsity.dense(2, 1)
+
+        def eval(self, arg):
+            self.calls += 1
+            if self.calls >= 6:
+                time.sleep(stall_s)
+            x = arg[0]
+            return [x[0] ** 2 + x[1] ** 2]
+
+    slow = Slow()
+    x = ca.MX.sym("x", 2)
+    nlp = {"x": x, "f": slow(x), "g": x[0] + x[1]}
+    monitor = budget.iteration_monitor(2, 1, 0)
+    solver = ca.nlpsol("slow", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                               "ipopt.sb": "yes", "ipopt.hessian_approximation":
+                                               "limited-memory", "iteration_callback": monitor})
+    return slow, solver, monitor
+
+
+def test_an_iteration_that_outlasts_the_budget_is_cut():
+    # The iteration monitor acts only between iterations: a stalled evaluation inside one
+    # ran to its end (the spiral to 0.5 AU: one 28 s iteration, killed at 180 s).
+    import time
+
+    slow, solver, monitor = _slow_nlp(stall_s=10.0)
+    t0 = time.monotonic()
+    with budget.solving(max_time_s=0.5) as run:
+        res = budget.call_solver(solver, monitor, {"lbg": [1.0], "ubg": [1.0]},
+                                 x0=[0.3, 0.2], lbg=1.0, ubg=1.0)
+        stats = budget.solver_stats(solver, res)
+        assert run.expired()
+        assert budget.stopped_status(stats["return_status"]).startswith("gave up after")
+    assert time.monotonic() - t0 < 0.5 + budget.WATCHDOG_GRACE_S + 5.0
+    assert slow.calls >= 6
+    assert not stats["success"]
+    assert res["x"].shape == (2, 1)  # an iterate (the last reported, or the start) to return
+
+
+def test_ctrl_c_is_still_the_users_after_the_watchdog(mars):
+    # The watchdog's SIGINT is told apart from the user's: a real Ctrl-C still raises.
+    with budget.solving(max_time_s=60.0) as run:
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+        assert run.interrupted and not run.cut

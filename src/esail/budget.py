@@ -6,7 +6,9 @@ Every method reads the one :class:`Run` that :func:`solving` opens around a user
 * ``max_time_s``: wall-time budget of the whole solve. IPOPT is stopped at its next iteration
   once it is spent (the :class:`IterationMonitor` every NLP solver carries), and the methods
   start no further stage; the solve then returns the best result it has, which the caller
-  ranks like any other (a verified trajectory, or a failure that says it gave up).
+  ranks like any other (a verified trajectory, or a failure that says it gave up). An IPOPT
+  call still inside one iteration ``WATCHDOG_GRACE_S`` past the budget is cut there (a solve
+  in the main thread: :func:`_watchdog`).
 * Ctrl-C: CasADi turns a SIGINT inside IPOPT into a failed solve ("User_Requested_Stop") and
   carries on, so the handler installed here records the interrupt and :meth:`Run.check`
   (called after every NLP solve) raises ``KeyboardInterrupt``: the solve stops at once and
@@ -46,6 +48,10 @@ class Run:
     stage_name: str = ""
     share_deadline: float | None = None
     share_name: str = ""
+    in_solver: bool = False
+    cut_requested: bool = False
+    cut: bool = False
+    watchdog: bool = False  # whether SIGINT is ours to send (set by :func:`solving`)
 
     def elapsed_s(self) -> float:
         return time.monotonic() - self.started
@@ -133,10 +139,17 @@ def solving(max_time_s: float | None = None, progress=None):
     previous = None
     if threading.current_thread() is threading.main_thread():
         def on_sigint(signum, frame):
+            if run.cut_requested:  # the watchdog's signal, not the user's (see call_solver)
+                run.cut_requested = False
+                if not run.in_solver:
+                    return  # the solver returned meanwhile: nothing to cut
+                run.cut = True
+                raise KeyboardInterrupt
             run.interrupted = True
             raise KeyboardInterrupt
 
         previous = signal.signal(signal.SIGINT, on_sigint)
+        run.watchdog = run.max_time_s is not None
     try:
         yield run
     finally:
@@ -152,17 +165,66 @@ def call_solver(solver, monitor, bounds: dict, **args):
     run.check()
     if monitor is not None:
         monitor.start(run, bounds.get("lbg"), bounds.get("ubg"))
+    timer = _watchdog(run)
+    run.in_solver = True
     try:
         res = solver(**args)
     except RuntimeError:
         if run.interrupted:
             raise KeyboardInterrupt from None
-        raise
+        if not run.cut:
+            raise
+        res = None
     finally:
+        run.in_solver = False
+        if timer is not None:
+            timer.cancel()
         if monitor is not None:
             monitor.stop()
     run.check()
+    if run.cut:
+        run.cut = False
+        run.exhausted = True
+        if monitor is None:
+            raise RuntimeError(run.gave_up_status())
+        res = monitor.last_or_start(args.get("x0"))  # the last iterate IPOPT reported
+        res["stats"] = {"success": False, "return_status": "User_Requested_Stop",
+                        "iter_count": monitor.iterations}
     return res
+
+
+def solver_stats(solver, res) -> dict:
+    """IPOPT's statistics of the call that gave ``res`` (:func:`call_solver`): a call cut inside
+    an iteration raised, so the solver's own may be an earlier call's."""
+    return res.get("stats") or solver.stats()
+
+
+WATCHDOG_GRACE_S = 2.0
+"""Seconds past the budget after which an IPOPT call still running is cut inside its
+iteration. The iteration monitor stops IPOPT between iterations, but one iteration of the
+spiral to 0.5 AU on 250+ segments took 28 s (inertia corrections and line-search trials), and
+that case outlived its 120 s budget by a minute. The cut sends this process a SIGINT that the
+handler of :func:`solving` tells from the user's Ctrl-C; CasADi checks for it at every
+function evaluation and aborts the solve (the last iterate the monitor saw is returned)."""
+
+
+def _watchdog(run):
+    """A timer that cuts the current IPOPT call WATCHDOG_GRACE_S past the budget (main thread
+    solves with a budget only: elsewhere SIGINT is not ours to send)."""
+    if not run.watchdog or run.max_time_s is None:
+        return None
+    import os
+
+    def fire():
+        if run.in_solver:
+            run.cut_requested = True
+            os.kill(os.getpid(), signal.SIGINT)
+
+    delay = max(run.max_time_s - run.elapsed_s(), 0.0) + WATCHDOG_GRACE_S
+    timer = threading.Timer(delay, fire)
+    timer.daemon = True
+    timer.start()
+    return timer
 
 
 def settle(sol):
@@ -258,15 +320,30 @@ def _monitor_class():
             ca.Callback.__init__(self)
             self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "p": np_, "lam_p": np_, "f": 1}
             self._run, self._lbg, self._ubg, self._k = None, None, None, 0
+            self.last = None
             self.construct("iteration_monitor", {})
 
         def start(self, run, lbg, ubg):
             self._run, self._k = run, -1  # IPOPT reports its starting point as iteration 0
+            self.last = None
             self._lbg = None if lbg is None else np.asarray(lbg, dtype=float).ravel()
             self._ubg = None if ubg is None else np.asarray(ubg, dtype=float).ravel()
 
         def stop(self):
             self._run = None
+
+        def last_or_start(self, x0) -> dict:
+            """The last iterate reported (a dict like an nlpsol result), else the start."""
+            if self.last is not None:
+                return dict(self.last)
+            out = {name: ca.DM.zeros(size, 1) for name, size in self._sizes.items()}
+            if x0 is not None:
+                out["x"] = ca.DM(np.asarray(x0, dtype=float).reshape((-1, 1)))
+            return out
+
+        @property
+        def iterations(self) -> int:
+            return max(self._k, 0)
 
         def get_n_in(self):
             return ca.nlpsol_n_out()
@@ -288,6 +365,8 @@ def _monitor_class():
             if run is None:
                 return [0]
             self._k += 1
+            if run.watchdog:  # what a cut inside the next iteration returns
+                self.last = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
             if run.stop_requested():
                 return [1]
             due = getattr(run.progress, "due", None)

@@ -779,7 +779,7 @@ class Bezier:
         t_solve, c_solve = time.perf_counter(), time.process_time()
         res = budget.call_solver(solver, monitor, nlp, **args)
         solve_s, cpu_s = time.perf_counter() - t_solve, time.process_time() - c_solve
-        stats = solver.stats()
+        stats = budget.solver_stats(solver, res)
         return {"x": np.asarray(res["x"]).ravel(), "lam_x": np.asarray(res["lam_x"]).ravel(),
                 "lam_g": np.asarray(res["lam_g"]).ravel(), "solve_s": solve_s, "cpu_s": cpu_s,
                 "success": bool(stats.get("success", False)),

@@ -348,7 +348,7 @@ class Direct:
         res = budget.call_solver(solver, monitor, nlp, x0=w0, p=nlp["p"], lbx=nlp["lbx"], ubx=nlp["ubx"],
                                  lbg=nlp["lbg"], ubg=nlp["ubg"], **start)
         solve_s = time.perf_counter() - t_solve
-        stats = solver.stats()
+        stats = budget.solver_stats(solver, res)
         w = np.asarray(res["x"]).ravel()
         n_pts = nlp["n_pts"]
         W = w[: NX * n_pts].reshape((n_pts, NX))
