@@ -235,3 +235,19 @@ def test_refinement_from_a_coarse_optimum_that_misses_converges():
     fine = method.refine(problem, coarse)
     assert fine.verified, fine.info["mesh_refinements"]
     assert len(fine.kappa) > 30 and abs(fine.tf_days - 434.34) < 1.0
+
+
+@pytest.mark.slow
+def test_a_stalled_refinement_is_retried_with_another_barrier():
+    # Point to point 1 -> 0.5 AU at 1 mm/s^2 as the grid poses it (max_days 3000): the
+    # 71-segment optimum (585.43 d) misses by 172 km, and its re-solve on 132 segments under
+    # REFINE_IPOPT alone ran 1177 iterations without converging (the case gave up at 120 s).
+    phase = math.radians(300.0)
+    problem = PointToPoint([1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
+                           [0.5 * math.cos(phase), 0.5 * math.sin(phase), 0.0],
+                           [-(0.5 ** -0.5) * math.sin(phase), 0.5 ** -0.5 * math.cos(phase), 0.0],
+                           sail=ESail(1.0), max_days=3000)
+    sol = esail.solve(problem, esail.Direct(candidates=1), max_time_s=300)
+    assert sol.converged and sol.verified, sol.solver_status
+    assert abs(sol.tf_days - 585.42) < 0.1  # days
+    assert sol.info["restarts"][0]["converged"] is False  # the first barrier stalled, the retry won

@@ -51,6 +51,15 @@ that missed by 143 km: the adaptive barrier, with or without the primal warm sta
 monotone one with it (bound push 1e-9, zero multipliers) all left for an infeasible 303 d point
 (323 to 570 iterations); this setting converges in 111 to 434.34 d, verified (5.1 km)."""
 
+REFINE_STALL_ITER = 300
+"""A refinement's re-solve not converged after this many iterations is retried from the same
+guess with the next barrier of ``RETRY_BARRIERS`` (:meth:`Direct._solve_retrying`). Point to
+point 1 -> 0.5 AU at 1 mm/s^2 (free throttle, ``max_days`` 3000): the 585.43 d optimum on 71
+segments missed by 172 km; its re-solve on 132 segments with REFINE_IPOPT ran 1177 iterations
+without converging (the case gave up at 120 s), with the adaptive (loqo) barrier it converges
+in 78 and verifies (585.42 d, 4.2 km). Earth -> Venus 2029-04-01's REFINE_IPOPT re-solve,
+which motivated that setting, takes 111."""
+
 
 @dataclass
 class Direct:
@@ -194,7 +203,7 @@ class Direct:
             run.stage(f"direct: mesh refinement to {n_new} segments")
             finer = replace(self, segments=n_new, ipopt_options={**REFINE_IPOPT, **self.ipopt_options})
             x_guess, u_guess, c_guess = _guess_from_solution(sol, n_new, self.degree)
-            finer = finer.solve_from_guess(problem, x_guess, u_guess, c_guess)
+            finer = finer._solve_retrying(problem, x_guess, u_guess, c_guess)
             finer.info.update({"revs": sol.info.get("revs"), "warm_start": "solution (finer mesh)"})
             if not finer.converged:
                 history.append(_summary(finer))
@@ -204,6 +213,35 @@ class Direct:
                 break
         sol.info["mesh_refinements"] = history
         return sol
+
+    def _solve_retrying(self, problem, x_guess, u_guess, c_guess) -> Solution:
+        """:meth:`solve_from_guess` in attempts of at most REFINE_STALL_ITER iterations: one that
+        has not converged is retried from the same guess with the next barrier setting of
+        ``RETRY_BARRIERS`` (its own mu settings dropped), within ``max_iter`` in all; the best
+        attempt (:attr:`Solution.rank`) is returned."""
+        barrier_keys = ("mu_strategy", "mu_oracle", "mu_init")
+        own = {k: v for k, v in self.ipopt_options.items() if k in barrier_keys}
+        rest = {k: v for k, v in self.ipopt_options.items() if k not in barrier_keys}
+        settings = [None] + [b for b in RETRY_BARRIERS if b != own]
+        best, spent, tried = None, 0, []
+        run = budget.current()
+        for barrier in settings:
+            if spent >= self.max_iter or (best is not None and run.expired()):
+                break
+            method = self if barrier is None else replace(self, ipopt_options={**rest, **barrier})
+            sol = method.solve_from_guess(problem, x_guess, u_guess, c_guess,
+                                          max_iter=min(REFINE_STALL_ITER, self.max_iter - spent))
+            spent += max(sol.iterations, 0)
+            tried.append({"barrier": barrier or own, "iterations": sol.iterations,
+                          "converged": sol.converged})
+            if best is None or sol.rank < best.rank:
+                best = sol
+            if sol.converged:
+                break
+        if len(tried) > 1:
+            best.info["restarts"] = tried
+            best.iterations = spent
+        return best
 
     def _forced(self, problem, sail):
         r0, v0 = problem.departure_state()
