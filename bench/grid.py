@@ -47,6 +47,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+from esail.budget import DEFAULT_MAX_TIME_S  # noqa: E402  (the kill timeout below)
 ESAIL = [sys.executable, "-m", "esail"]
 PLANETS = ["mercury", "venus", "mars", "jupiter", "saturn"]
 VARIANTS = [(ac, throttle, kind) for kind in ("esail", "photon") for throttle in ("free", "on")
@@ -164,7 +165,10 @@ def run_case(case: dict, max_time: float, workdir: str) -> dict:
         path = Path(workdir) / (str(abs(hash(case["name"]))) + ".json")
         path.write_text(json.dumps(case["problem"]))
         args = ["transfer", "--problem", str(path)]
-    cmd = [*ESAIL, *args, "--json", "--no-plots", "--max-time", f"{max_time:g}", "--quiet"]
+    cmd = [*ESAIL, *args, "--json", "--no-plots", "--quiet"]
+    if max_time is not None:
+        cmd += ["--max-time", f"{max_time:g}"]
+    max_time = DEFAULT_MAX_TIME_S if max_time is None else max_time
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=max_time + 60,
@@ -223,7 +227,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--step-months", type=int, default=6)
-    ap.add_argument("--max-time", type=float, default=120.0, help="each case's --max-time, s")
+    ap.add_argument("--max-time", type=float, default=None,
+                    help="each case's --max-time, s (default: esail's own, as a user runs it)")
     ap.add_argument("--limit", type=int, default=None, help="run only the first N cases (after --only)")
     ap.add_argument("--only", default=None, help="run only cases whose name contains this")
     ap.add_argument("--seed", type=int, default=None,

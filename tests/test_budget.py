@@ -111,6 +111,24 @@ def test_a_runaway_reintegration_fails_instead_of_hanging(monkeypatch):
     assert v["position_miss_km"] == float("inf")
 
 
+def test_the_re_integration_stops_soon_after_the_budget():
+    """A user's budget is for the whole solve: an iterate re-integrated after it (the spiral to
+    0.5 AU, 300+ segments: 5 s past a 30 s budget) stops VERIFY_GRACE_S later, a failed
+    verification saying why."""
+    import time
+    from pathlib import Path
+
+    from esail import verify
+
+    sol = esail.Solution.from_json(Path(__file__).parent / "data" / "earth_mars_2029.json")
+    with budget.solving(max_time_s=10.0) as run:
+        run.started = time.monotonic() - 10.0 - verify.VERIFY_GRACE_S  # budget and grace spent
+        v = sol.verify()
+    assert not v["passed"] and "time budget" in v["error"]
+    with budget.solving(max_time_s=1000.0):
+        assert sol.verify()["passed"]  # inside the budget: the same answer as ever
+
+
 def test_the_forked_verification_helper_gives_the_same_numbers_and_failures(monkeypatch):
     """esail.verify.start_worker (esail transfer forks it before the solve): the re-integration
     runs in the helper, with the same numbers, and its evaluation budget still stops it there."""

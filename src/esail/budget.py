@@ -31,9 +31,11 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-DEFAULT_MAX_TIME_S = 120.0
-"""Default wall-time budget of ``esail transfer`` (``--max-time``): every case of the broad grid
-(bench/grid.py) that can be solved is solved well inside it on a 2-core machine."""
+DEFAULT_MAX_TIME_S = 110.0
+"""Default wall-time budget of ``esail transfer`` (``--max-time``), chosen so that the whole
+command ends within two minutes: after the budget come at most the watchdog's grace
+(WATCHDOG_GRACE_S), the re-integration's (``esail.verify.VERIFY_GRACE_S``), start-up and
+writing (measured: a 30 s budget on the spiral to 0.5 AU, the command done at 33.5 s)."""
 
 
 @dataclass

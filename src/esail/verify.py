@@ -15,6 +15,7 @@ solver used. Reported:
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -33,6 +34,9 @@ Mars 36 a segment, Didymos 32), while an unconverged iterate's controls can stee
 the Sun, where DOP853 at these tolerances crawls for minutes (Earth -> Jupiter 2029, a guess
 stopped by the time budget)."""
 MIN_CALLS = 200_000
+VERIFY_GRACE_S = 3.0
+"""Seconds past a solve's time budget a re-integration may still run (:func:`_deadline`): a
+converged 300-segment answer re-integrates in about a second."""
 
 
 class IntegrationStalled(RuntimeError):
@@ -64,9 +68,9 @@ class _Rhs:
     NumPy) costs about 45 us against about 1 us here. ``set_control`` fixes a segment's
     controls; calling the object returns y' for the integrator."""
 
-    def __init__(self, f, width: int = 1, max_calls: int | None = None):
+    def __init__(self, f, width: int = 1, max_calls: int | None = None, deadline: float | None = None):
         self._buf, self._eval = f.buffer()
-        self._calls, self._max_calls = 0, max_calls
+        self._calls, self._max_calls, self._deadline = 0, max_calls, deadline
         self._y = np.zeros(6 * width)
         self._kappa = np.zeros(width)
         self._d = np.zeros(3 * width)
@@ -87,6 +91,10 @@ class _Rhs:
             raise IntegrationStalled(
                 f"the re-integration stopped after {self._max_calls} evaluations at t = {t * TU_DAYS:.1f} d, "
                 f"r = {r:.4f} AU (the path {'passes too close to the Sun' if r < 0.05 else 'is too irregular'})")
+        if self._deadline is not None and self._calls % 512 == 0 and time.monotonic() > self._deadline:
+            raise IntegrationStalled(
+                f"the re-integration stopped at t = {t * TU_DAYS:.1f} d: the solve's time budget "
+                f"(--max-time, max_time_s) was spent {VERIFY_GRACE_S:g} s before")
         self._y[:] = y  # column-major (6, width): state after state
         self._eval()
         return self._out.copy()
@@ -102,14 +110,15 @@ def propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart=None,
     Runs in the helper process when :func:`start_worker` started one.
     """
     return _delegate(_propagate_segments, sail, x0, t_nodes, kappa, pitch, clock, restart=restart,
-                     rtol=rtol, atol=atol, dense=dense, max_calls=_call_budget(len(t_nodes) - 1))
+                     rtol=rtol, atol=atol, dense=dense, max_calls=_call_budget(len(t_nodes) - 1),
+                     deadline=_deadline())
 
 
 def _propagate_segments(sail, x0, t_nodes, kappa, pitch, clock, *, restart, rtol, atol, dense,
-                        max_calls):
+                        max_calls, deadline=None):
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail), max_calls=max_calls)
+    rhs = _Rhs(rhs_function(sail), max_calls=max_calls, deadline=deadline)
     x = np.asarray(x0, dtype=float)
     out = [x.copy()]
     samples = []
@@ -137,13 +146,15 @@ def propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *,
     :func:`start_worker` started one.
     """
     return _delegate(_propagate_with_defects, sail, x0, t_nodes, kappa, pitch, clock, nodes,
-                     rtol=rtol, atol=atol, max_calls=_call_budget(len(t_nodes) - 1))
+                     rtol=rtol, atol=atol, max_calls=_call_budget(len(t_nodes) - 1),
+                     deadline=_deadline())
 
 
-def _propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *, rtol, atol, max_calls):
+def _propagate_with_defects(sail, x0, t_nodes, kappa, pitch, clock, nodes, *, rtol, atol, max_calls,
+                            deadline=None):
     from scipy.integrate import solve_ivp
 
-    rhs = _Rhs(rhs_function(sail).map(2), width=2, max_calls=max_calls)
+    rhs = _Rhs(rhs_function(sail).map(2), width=2, max_calls=max_calls, deadline=deadline)
     x = np.asarray(x0, dtype=float)
     path, ends = [x.copy()], []
     for k in range(len(t_nodes) - 1):
@@ -211,6 +222,19 @@ def _delegate(fn, *args, **kwargs):
         except BrokenProcessPool:  # the helper died (killed, out of memory): go on without it
             stop_worker()
     return fn(*args, **kwargs)
+
+
+def _deadline() -> float | None:
+    """When (time.monotonic(), the same clock in a forked helper) a re-integration under a
+    solve's time budget stops: VERIFY_GRACE_S after the budget. Checking an iterate the budget
+    cut short took 5 s more on a 30 s budget (the spiral to 0.5 AU, 300+ segments), and a
+    user's budget is for the whole solve."""
+    from . import budget
+
+    run = budget.current()
+    if run.max_time_s is None:
+        return None
+    return run.started + run.max_time_s + VERIFY_GRACE_S
 
 
 def _call_budget(segments: int) -> int:
