@@ -241,25 +241,10 @@ class Direct:
         own = {k: v for k, v in self.ipopt_options.items() if k in barrier_keys}
         rest = {k: v for k, v in self.ipopt_options.items() if k not in barrier_keys}
         settings = [None] + [b for b in RETRY_BARRIERS if b != own]
-        best, spent, tried = None, 0, []
-        run = budget.current()
-        for barrier in settings:
-            if spent >= self.max_iter or (best is not None and run.expired()):
-                break
-            method = self if barrier is None else replace(self, ipopt_options={**rest, **barrier})
-            sol = method.solve_from_guess(problem, x_guess, u_guess, c_guess,
-                                          max_iter=min(REFINE_STALL_ITER, self.max_iter - spent))
-            spent += max(sol.iterations, 0)
-            tried.append({"barrier": barrier or own, "iterations": sol.iterations,
-                          "converged": sol.converged})
-            if best is None or sol.rank < best.rank:
-                best = sol
-            if sol.converged:
-                break
-        if len(tried) > 1:
-            best.info["restarts"] = tried
-            best.iterations = spent
-        return best
+        return _best_attempt(
+            settings, own, self.max_iter, REFINE_STALL_ITER,
+            lambda barrier: self if barrier is None else replace(self, ipopt_options={**rest, **barrier}),
+            lambda method, n: method.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=n))
 
     def _forced(self, problem, sail):
         r0, v0 = problem.departure_state()
@@ -323,24 +308,10 @@ class Direct:
         own = {**BARRIER, **{k: v for k, v in self.ipopt_options.items()
                                        if k in ("mu_strategy", "mu_oracle", "mu_init")}}
         settings = [{}] + [b for b in RETRY_BARRIERS if not b.items() <= own.items()]
-        best, spent, tried = None, 0, []
-        run = budget.current()
-        for barrier in settings:
-            if spent >= iter_cap or (best is not None and run.expired()):
-                break
-            method = replace(self, ipopt_options={**self.ipopt_options, **barrier}) if barrier else self
-            sol = method._solve_from_solution(problem, previous, min(stall_iter, iter_cap - spent))
-            spent += max(sol.iterations, 0)
-            tried.append({"barrier": barrier or "own", "iterations": sol.iterations,
-                          "converged": sol.converged})
-            if best is None or sol.rank < best.rank:
-                best = sol
-            if sol.converged:
-                break
-        if len(tried) > 1:
-            best.info["restarts"] = tried
-            best.iterations = spent  # the solve's cost; info["restarts"] has the attempts
-        return best
+        return _best_attempt(
+            settings, "own", iter_cap, stall_iter,
+            lambda barrier: replace(self, ipopt_options={**self.ipopt_options, **barrier}) if barrier else self,
+            lambda method, n: method._solve_from_solution(problem, previous, n))
 
     def _solve_from_solution(self, problem, previous: Solution, max_iter) -> Solution:
         # A primal warm start: start IPOPT close to the guess rather than pushed inside the bounds.
@@ -763,6 +734,30 @@ def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
         build_time_s=build_s, solve_time_s=solve_s,
         kappa_raw=U[:, 0].copy(), d_raw=U[:, 1:].copy(),
     )
+
+
+def _best_attempt(settings, own_label, iter_cap: int, stall_iter: int, method_for, attempt) -> Solution:
+    """Attempts of at most ``stall_iter`` iterations, one per barrier setting (``method_for``
+    makes the method, ``attempt(method, max_iter)`` solves), within ``iter_cap`` in all, until
+    one converges or the budget is spent; the best (:attr:`Solution.rank`), which records the
+    attempts in ``info["restarts"]`` and their total iterations (the solve's cost)."""
+    best, spent, tried = None, 0, []
+    run = budget.current()
+    for barrier in settings:
+        if spent >= iter_cap or (best is not None and run.expired()):
+            break
+        sol = attempt(method_for(barrier), min(stall_iter, iter_cap - spent))
+        spent += max(sol.iterations, 0)
+        tried.append({"barrier": barrier or own_label, "iterations": sol.iterations,
+                      "converged": sol.converged})
+        if best is None or sol.rank < best.rank:
+            best = sol
+        if sol.converged:
+            break
+    if len(tried) > 1:
+        best.info["restarts"] = tried
+        best.iterations = spent
+    return best
 
 
 __all__ = ["Direct"]
