@@ -1,4 +1,4 @@
-"""The phase-free continuation (esail.methods.continuation): its problem views and its gate."""
+"""The phase-free continuation (esail.methods.continuation): its stage problems and its gate."""
 
 import math
 
@@ -40,25 +40,29 @@ def test_radii_step_at_most_an_au_and_end_on_the_target_orbit():
     assert min(np.diff(rs)) > 0
 
 
-def test_circular_target_is_a_circular_orbit_and_its_casadi_form_agrees(jupiter):
+def test_circle_stage_is_a_circular_orbit_and_its_casadi_form_agrees(jupiter):
     normal = np.array([0.0, math.sin(0.1), math.cos(0.1)])
-    view = continuation.CircularTarget(jupiter, 3.0, normal, 0.4, delta=1.5)
-    f = view.arrival_function()
+    view = continuation.circle_stage(jupiter, 3.0, normal, 0.4, None)
+    shifted = view.with_arrival(view.arrival_boundary.with_shift(1.5))
+    f = shifted.arrival_function()
     for t in (0.0, 7.3, 40.0):
-        r, v = view.arrival_state(t)
+        r, v = shifted.arrival_state(t)
         assert np.linalg.norm(r) == pytest.approx(3.0, abs=ONE_KM)
         assert np.linalg.norm(v) == pytest.approx(3.0 ** -0.5, abs=ONE_MM_S)
         assert abs(r @ normal) < ONE_KM and abs(v @ normal) < ONE_MM_S
         assert np.cross(r, v) @ normal > 0  # prograde
         assert np.allclose(np.asarray(f(t)).ravel(), np.concatenate([r, v]), atol=ONE_KM)
     # The shift delays the target: at t it sits where the unshifted one is at t + delta.
-    plain = continuation.CircularTarget(jupiter, 3.0, normal, 0.4)
-    assert np.allclose(view.arrival_state(2.0)[0], plain.arrival_state(3.5)[0], atol=ONE_KM)
+    assert np.allclose(shifted.arrival_state(2.0)[0], view.arrival_state(3.5)[0], atol=ONE_KM)
+    # A stage is the user's problem with another arrival: the departure and sail are its own.
+    assert view.departure_boundary is jupiter.departure_boundary and view.sail is jupiter.sail
+    assert jupiter.arrival_boundary.source.name == "Jupiter"
 
 
-def test_shifted_target_reads_the_ephemeris_later(jupiter):
+def test_shifted_stage_reads_the_ephemeris_later_and_frees_the_phase(jupiter):
     delta = -200.0 / TU_DAYS
-    view = continuation.ShiftedTarget(jupiter, delta, free=(-30.0, 30.0))
+    view = continuation.shifted_stage(jupiter, delta, free=(-30.0, 30.0))
+    assert view.arrival_boundary.kind == "orbit" and view.arrival_boundary.variables == 1
     f = view.arrival_function()
     for t in (10.0, 60.0):
         r, v = jupiter.arrival_state(t + delta)
@@ -67,10 +71,13 @@ def test_shifted_target_reads_the_ephemeris_later(jupiter):
         got = np.asarray(f(t)).ravel()
         assert np.linalg.norm(got[:3] - r) < 100 * ONE_KM
         assert np.linalg.norm(got[3:] - v) < 1e3 * ONE_MM_S
-    # A fixed view (the NLP reports the optimised shift as a departure epoch) keeps the fit.
-    fixed = view.at_departure(jupiter.et0 + 86400.0 * 10)
-    assert fixed.depart_offset_bounds is None
-    assert fixed.delta == pytest.approx(delta + 10.0 / TU_DAYS)
+    # The NLP's ephemeris covers the shifted epochs too (the free shift's whole range).
+    key, arrival, departure = view.epoch_functions()
+    lo, hi = key[0][2], key[0][3]
+    assert lo <= jupiter.et0 + (delta - 30.0) * esail.units.TU_S
+    end = jupiter.tgt_body.span[1]  # (clipped to the ephemeris)
+    assert hi >= min(jupiter.et0 + (delta + 30.0 + jupiter.tf_bounds[1]) * esail.units.TU_S, end) - 1.0
+    assert departure is None  # the departure stays fixed by bounds
 
 
 @pytest.mark.slow

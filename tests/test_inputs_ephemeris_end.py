@@ -44,17 +44,20 @@ def test_range_error_message_separates_an_epoch_a_fraction_of_a_second_outside()
     assert "0.400 s after its end" in message
 
 
-class _ArrivalPastTheEphemeris:
-    """The reference problem, but its target's ephemeris ends before the arrival."""
+class _ShortKernel:
+    """A target whose ephemeris ends before the reference arrival."""
 
-    def __init__(self, problem):
-        self.sail, self._problem = problem.sail, problem
+    name, source, span = "Mars", "short kernel", (0.0, 1.9e9)
 
-    def departure_state(self):
-        return self._problem.departure_state()
-
-    def arrival_state(self, t):
+    def state(self, et):
         raise EphemerisRangeError("Mars", 2.0e9, 0.0, 1.9e9, "short kernel")
+
+
+def _ArrivalPastTheEphemeris(problem):  # noqa: N802
+    """The reference problem, but its target's ephemeris ends before the arrival."""
+    from esail.boundaries import Arrival
+
+    return problem.with_arrival(Arrival(_ShortKernel()))
 
 
 def test_verification_reports_an_unreachable_arrival_instead_of_raising():

@@ -16,6 +16,8 @@ Interface used by methods: ``departure_state() -> (r0, v0)``, ``arrival_state(t)
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -59,8 +61,108 @@ def _check_max_days(max_days):
         )
 
 
+def _period_tu(r, v, what: str) -> float:
+    """The osculating orbit's period (TU) of the canonical state (r, v)."""
+    energy = 0.5 * float(np.dot(v, v)) - 1.0 / float(np.linalg.norm(r))
+    if energy >= 0.0:
+        raise InputError(f"{what}: its orbit is not elliptic, so it has no orbit to arrive on "
+                         "(arrive='orbit'); use arrive='rendezvous' or 'flyby'.")
+    return 2.0 * math.pi * (-0.5 / energy) ** 1.5
+
+
+def _fitted(source, lo: float, hi: float):
+    """(key, CasADi Function: epoch in TU past J2000 -> state) of ``source`` fitted on [lo, hi]
+    (TDB s, clipped to its span)."""
+    import casadi as ca
+
+    from .boundaries import source_key
+
+    lo_c, hi_c = max(lo, source.span[0]), min(hi, source.span[1])
+    fit = source.casadi_state(lo_c, hi_c)
+    t = ca.SX.sym("t")
+    fn = ca.Function("state", [t], [fit(t * TU_S)])
+    if math.isfinite(source.span[0]) or math.isfinite(source.span[1]):
+        return (source.name, source.source, lo_c, hi_c), fn
+    return source_key(source), fn
+
+
+class _Leg:
+    """What every problem offers the methods, read off its boundaries (:mod:`esail.boundaries`):
+    ``departure_boundary``, ``arrival_boundary`` and ``path_limits``, plus the epoch and the
+    flight-time bounds (``et0``, ``epoch_tu``, ``tf_bounds``, ``tf_fixed``,
+    ``depart_offset_bounds``). docs/problems.md lists the members a method may use."""
+
+    stage = None
+    """A continuation stage's description (:meth:`with_arrival`), None for the user's problem."""
+
+    def with_arrival(self, arrival, stage: str | None = None):
+        """This problem with another arrival boundary (the continuation's stages: a circular
+        orbit, the target read later, its phase free); ``stage`` describes it."""
+        view = copy.copy(self)
+        view.arrival_boundary = arrival
+        view.stage = stage
+        return view
+
+    def _reach_span(self):
+        """The epochs (TDB s) at which the arrival's ephemeris may be read."""
+        lo, hi = self._span()
+        r_lo, r_hi = self.arrival_boundary.epoch_reach_tu
+        return lo + min(0.0, r_lo) * TU_S, hi + max(0.0, r_hi) * TU_S
+
+    def arrival_function(self):
+        """CasADi Function: time since ``et0`` (TU) -> the arrival's reference state [r; v]
+        (canonical; the target read ``shift_tu`` later, as :meth:`arrival_state`).
+
+        With a free departure epoch the argument is the departure shift plus the flight time.
+        """
+        import casadi as ca
+
+        arrival = self.arrival_boundary
+        fit = arrival.source.casadi_state(*_clip(self._reach_span(), arrival.source.span))
+        t = ca.SX.sym("t")
+        return ca.Function("arrival", [t], [fit(self.et0 + (t + arrival.shift_tu) * TU_S)])
+
+    def epoch_functions(self):
+        """Ephemerides for NLPs that take the epoch as a parameter, shared by nearby problems.
+
+        Returns ``(key, arrival, departure)``: CasADi Functions of the epoch in TU past J2000
+        (TDB) -> state [r; v] (canonical) of the arrival's source and (when the departure is
+        not fixed by bounds: a free departure epoch, or an excess; else None) of the
+        departure's. Their fits cover whole blocks of ``NLP_EPOCH_BLOCK_DAYS`` around this
+        problem's span (clipped to the ephemerides'), so problems whose dates lie close
+        together (a launch window, a survey) get the same Functions, and ``key`` (hashable)
+        says when: one NLP then serves them all.
+        """
+        block = NLP_EPOCH_BLOCK_DAYS * DAY_S
+        lo, hi = self._reach_span()
+        lo_b, hi_b = math.floor(lo / block) * block, math.ceil(hi / block) * block
+        key_a, arrival = _fitted(self.arrival_boundary.source, lo_b, hi_b)
+        key, departure = (key_a,), None
+        if not self.departure_fixed_by_bounds:
+            w_lo, w_hi = self.departure_span()
+            key_d, departure = _fitted(self.departure_boundary.source, math.floor(w_lo / block) * block - DAY_S,
+                                       math.ceil(w_hi / block) * block + DAY_S)
+            key = (key_a, key_d)
+        return key, arrival, departure
+
+    @property
+    def departure_fixed_by_bounds(self) -> bool:
+        """Whether the departure node's state is known before the solve (a fixed epoch and a
+        pinned departure), so a transcription fixes it by variable bounds."""
+        return self.depart_offset_bounds is None and self.departure_boundary.pinned
+
+    def boundary_structure(self) -> tuple:
+        """Everything the boundaries' NLP expressions depend on (for NLP caches)."""
+        return (self.departure_boundary.structure(), self.arrival_boundary.structure(),
+                self.path_limits.active)
+
+
+def _clip(span, limits):
+    return max(span[0], limits[0]), min(span[1], limits[1])
+
+
 @dataclass
-class Rendezvous:
+class Rendezvous(_Leg):
     """Minimum-time rendezvous from ``departure`` to ``target`` leaving at epoch ``depart``.
 
     ``depart``: an epoch string (TDB unless suffixed UTC) or TDB seconds past J2000.
@@ -84,6 +186,14 @@ class Rendezvous:
     kernel: str | None = None
     elements: str | None = None
     depart_between: tuple | None = None
+    arrive: str = "rendezvous"
+    vinf_depart_km_s: float | None = None
+    vinf_depart_vector_km_s: tuple | None = None
+    vinf_arrive_min_km_s: float | None = None
+    vinf_arrive_max_km_s: float | None = None
+    objective: str = "min-time"
+    r_min_au: float | None = None
+    r_max_au: float | None = None
 
     kind = "rendezvous"
 
@@ -104,7 +214,34 @@ class Rendezvous:
             self.et0 = min(max(self.et0, lo), hi)  # the first guess, inside the interval
             self.window_et = (lo, hi)
         self._resolve_bodies()
+        self._make_boundaries()
         self._check_spans()
+
+    def _make_boundaries(self):
+        from .boundaries import ARRIVAL_KINDS, Arrival, Departure, PathLimits
+
+        if self.arrive not in ARRIVAL_KINDS:
+            raise InputError(f"arrive (--arrive) = {self.arrive!r}: choose one of {', '.join(ARRIVAL_KINDS)}.")
+        if self.arrive != "flyby" and (self.vinf_arrive_min_km_s is not None or self.vinf_arrive_max_km_s is not None):
+            raise InputError("vinf_arrive_min_km_s / vinf_arrive_max_km_s (--vinf-arrive-min/-max) bound a "
+                             "flyby's arrival speed: use them with arrive='flyby' (--arrive flyby).")
+        if self.objective == "max-vinf" and self.max_days is None:
+            raise InputError("objective (--objective) = 'max-vinf' maximises the arrival speed within a "
+                             "flight-time bound: give max_days (--max-days) too.")
+        self.departure_boundary = Departure(self.dep_body, self.vinf_depart_km_s or 0.0,
+                                            self.vinf_depart_vector_km_s)
+        shift_bounds = None
+        if self.arrive == "orbit":
+            half = 0.5 * _period_tu(*self.tgt_body.state(self.et0), what=f"target {self.tgt_body.name}")
+            shift_bounds = (-half, half)
+        start, end = self.tgt_body.span
+        self.arrival_boundary = Arrival(
+            self.tgt_body, "position" if self.arrive == "flyby" else "state", shift_bounds=shift_bounds,
+            vinf_min_km_s=self.vinf_arrive_min_km_s, vinf_max_km_s=self.vinf_arrive_max_km_s,
+            objective_kind=self.objective,
+            epoch_span_tu=((start + EPHEMERIS_MARGIN_DAYS * DAY_S) / TU_S, (end - EPHEMERIS_MARGIN_DAYS * DAY_S) / TU_S)
+            if shift_bounds is not None else None)
+        self.path_limits = PathLimits(self.r_min_au, self.r_max_au)
 
     def _resolve_bodies(self):
         from .ephemeris import get_body
@@ -175,10 +312,10 @@ class Rendezvous:
     tf_fixed = None
 
     def departure_state(self):
-        return self.dep_body.state(self.et0)
+        return self.departure_boundary.source.state(self.et0)
 
     def arrival_state(self, t_tu):
-        return self.tgt_body.state(self.et0 + np.asarray(t_tu) * TU_S)
+        return self.arrival_boundary.reference_state(self.et0 + np.asarray(t_tu) * TU_S)
 
     @property
     def depart_offset_bounds(self):
@@ -191,47 +328,9 @@ class Rendezvous:
         lo, hi = self.window_et or (self.et0, self.et0)
         return lo, hi + self.max_days_used * DAY_S
 
-    def arrival_function(self):
-        """CasADi Function: time since ``et0`` (TU) -> target state [r; v] (canonical).
-
-        With a free departure epoch the argument is the departure shift plus the flight time.
-        """
-        import casadi as ca
-
-        fit = self.tgt_body.casadi_state(*self._span())
-        t = ca.SX.sym("t")
-        return ca.Function("arrival", [t], [fit(self.et0 + t * TU_S)])
-
-    def epoch_functions(self):
-        """Ephemerides for NLPs that take the epoch as a parameter, shared by nearby problems.
-
-        Returns ``(key, arrival, departure)``: CasADi Functions of the epoch in TU past J2000
-        (TDB) -> state [r; v] (canonical) of the target and (with a free departure epoch,
-        else None) of the departure body. Their fits cover whole blocks of
-        ``NLP_EPOCH_BLOCK_DAYS`` around this problem's span (clipped to the ephemerides'),
-        so problems whose dates lie close together (a launch window, a survey) get the same
-        Functions, and ``key`` (hashable) says when: one NLP then serves them all.
-        """
-        import casadi as ca
-
-        block = NLP_EPOCH_BLOCK_DAYS * DAY_S
-        lo, hi = self._span()
-        lo_b, hi_b = math.floor(lo / block) * block, math.ceil(hi / block) * block
-
-        def fitted(body, lo, hi):
-            lo_c, hi_c = max(lo, body.span[0]), min(hi, body.span[1])
-            fit = body.casadi_state(lo_c, hi_c)
-            t = ca.SX.sym("t")
-            return (body.name, body.source, lo_c, hi_c), ca.Function("state", [t], [fit(t * TU_S)])
-
-        key_a, arrival = fitted(self.tgt_body, lo_b, hi_b)
-        key, departure = (key_a,), None
-        if self.window_et is not None:
-            w_lo, w_hi = self.window_et
-            key_d, departure = fitted(self.dep_body, math.floor(w_lo / block) * block - DAY_S,
-                                      math.ceil(w_hi / block) * block + DAY_S)
-            key = (key_a, key_d)
-        return key, arrival, departure
+    def departure_span(self):
+        """The departure epochs (TDB s) this problem allows: the window, or et0 alone."""
+        return self.window_et or (self.et0, self.et0)
 
     @property
     def epoch_tu(self) -> float:
@@ -240,15 +339,17 @@ class Rendezvous:
 
     def at_departure(self, et: float) -> "Rendezvous":
         """This problem with the departure fixed at ``et`` (TDB s), the interval kept on record."""
-        fixed = Rendezvous(self.target, float(et), self.sail, self.departure, self.max_days,
-                           self.kernel, self.elements)
+        fixed = dataclasses.replace(self, depart=float(et), depart_between=None)
         fixed.depart_window = self.window_et
         return fixed
 
     depart_window = None
 
     def label(self) -> str:
-        return f"{self.dep_body.name} -> {self.tgt_body.name}, depart {et_to_iso(self.et0, seconds=False)}"
+        if self.stage:
+            return self.stage
+        what = {"rendezvous": "", "flyby": " (flyby)", "orbit": " (orbit)"}[self.arrive]
+        return f"{self.dep_body.name} -> {self.tgt_body.name}{what}, depart {et_to_iso(self.et0, seconds=False)}"
 
     def to_dict(self) -> dict:
         return {
@@ -263,6 +364,16 @@ class Rendezvous:
             "depart_between_tdb": [et_to_iso(e) for e in self.window_et] if self.window_et else None,
             # The interval a free departure was optimised over (record only; this problem is fixed).
             "depart_window_tdb": [et_to_iso(e) for e in self.depart_window or ()] or None,
+            "arrive": self.arrive,
+            "vinf_depart_km_s": self.vinf_depart_km_s,
+            "vinf_depart_vector_km_s": (list(self.vinf_depart_vector_km_s)
+                                        if self.vinf_depart_vector_km_s is not None else None),
+            "vinf_arrive_min_km_s": self.vinf_arrive_min_km_s,
+            "vinf_arrive_max_km_s": self.vinf_arrive_max_km_s,
+            "objective": self.objective,
+            "r_min_au": self.r_min_au,
+            "r_max_au": self.r_max_au,
+            **({"continuation_stage": self.stage} if self.stage else {}),
             **self.sail.to_dict(),
         }
 
@@ -281,7 +392,7 @@ def _vector(key: str, value) -> np.ndarray:
 
 
 @dataclass
-class PointToPoint:
+class PointToPoint(_Leg):
     """Transfer between two Cartesian states (canonical units: AU, AU/TU; ECLIPJ2000).
 
     ``tf_days``: fixed flight time in days, or None for minimum time (bounded by ``max_days``).
@@ -295,6 +406,9 @@ class PointToPoint:
     tf_days: float | None = None
     max_days: float | None = None
     name: str = "point-to-point"
+    vinf_depart_km_s: float | None = None
+    r_min_au: float | None = None
+    r_max_au: float | None = None
 
     kind = "point_to_point"
     et0 = 0.0
@@ -318,6 +432,11 @@ class PointToPoint:
                     f"tf_days={self.tf_days!r}: a fixed flight time must be between {MIN_TF_DAYS:g} "
                     f"and max_days={self.max_days_used:g} days."
                 )
+        from .boundaries import Arrival, Departure, FixedStateSource, PathLimits
+
+        self.departure_boundary = Departure(FixedStateSource(self.r0, self.v0, "r0, v0"), self.vinf_depart_km_s or 0.0)
+        self.arrival_boundary = Arrival(FixedStateSource(self.rf, self.vf, "rf, vf"))
+        self.path_limits = PathLimits(self.r_min_au, self.r_max_au)
         if self.tf_days is None and _same_state(self.r0, self.v0, self.rf, self.vf):
             from .verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
 
@@ -342,24 +461,16 @@ class PointToPoint:
     def arrival_state(self, t_tu):
         return self.rf.copy(), self.vf.copy()
 
-    def arrival_function(self):
-        import casadi as ca
-
-        t = ca.SX.sym("t")
-        return ca.Function("arrival", [t], [ca.DM(np.concatenate([self.rf, self.vf])) + 0 * t])
-
-    def epoch_functions(self):
-        """As :meth:`Rendezvous.epoch_functions`: a fixed target state, whatever the epoch."""
-        import casadi as ca
-
-        state = np.concatenate([self.rf, self.vf])
-        t = ca.SX.sym("t")
-        return ("fixed", tuple(state)), ca.Function("state", [t], [ca.DM(state) + 0 * t]), None
-
     epoch_tu = 0.0
 
+    def _span(self):
+        return 0.0, self.max_days_used * DAY_S
+
+    def departure_span(self):
+        return 0.0, 0.0
+
     def label(self) -> str:
-        return self.name
+        return self.stage or self.name
 
     def to_dict(self) -> dict:
         return {
@@ -371,6 +482,10 @@ class PointToPoint:
             "vf": self.vf.tolist(),
             "tf_days": self.tf_days,
             "max_days": self.max_days,
+            "vinf_depart_km_s": self.vinf_depart_km_s,
+            "r_min_au": self.r_min_au,
+            "r_max_au": self.r_max_au,
+            **({"continuation_stage": self.stage} if self.stage else {}),
             **self.sail.to_dict(),
         }
 
@@ -423,8 +538,8 @@ def check_reachable(problem) -> None:
     ran over 300 s before this check).
     """
     tau = problem.sail.max_torque()
-    if tau is None:
-        return
+    if tau is None or not problem.arrival_boundary.matches_velocity:
+        return  # (a flyby's arrival velocity, hence its angular momentum, is free)
     r0, v0 = problem.departure_state()
     h0 = np.cross(r0, v0)
     lo, hi = problem.tf_bounds
@@ -432,6 +547,10 @@ def check_reachable(problem) -> None:
     t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
     rf, vf = problem.arrival_state(t)
     dh = np.linalg.norm(np.cross(np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))) - h0, axis=1)
+    # A departure excess of at most v changes h by at most |r0| v at once.
+    from .units import VU_KM_S
+
+    dh = np.maximum(dh - float(np.linalg.norm(r0)) * problem.departure_boundary.max_speed_km_s / VU_KM_S, 0.0)
     dh = np.broadcast_to(dh, t.shape)
     t_next = t if fixed is not None else np.append(t[1:], hi)
     if np.any(tau * t_next >= 0.99 * dh):
@@ -461,10 +580,16 @@ def check_reachable(problem) -> None:
 
 SAIL_KEYS = ("sail", "ac_mm_s2", "throttle", "alpha_max_deg")
 VECTOR_KEYS = ("r0", "v0", "rf", "vf")
-POINT_TO_POINT_KEYS = {"kind", *VECTOR_KEYS, "tf_days", "max_days", "name", *SAIL_KEYS}
+PATH_KEYS = ("r_min_au", "r_max_au")
+POINT_TO_POINT_KEYS = {"kind", *VECTOR_KEYS, "tf_days", "max_days", "name", "vinf_depart_km_s",
+                       *PATH_KEYS, "continuation_stage", *SAIL_KEYS}
+BOUNDARY_KEYS = ("arrive", "vinf_depart_km_s", "vinf_depart_vector_km_s", "vinf_arrive_min_km_s",
+                 "vinf_arrive_max_km_s", "objective", *PATH_KEYS)
+"""The boundary keys of a rendezvous problem file (solution schema 2; absent in schema 1:
+the defaults, a zero-excess rendezvous)."""
 RENDEZVOUS_KEYS = {"kind", "departure", "target", "depart", "depart_tdb", "depart_et",
                    "depart_between", "depart_between_tdb", "depart_window_tdb", "max_days",
-                   "kernel", "elements", *SAIL_KEYS}
+                   "kernel", "elements", "continuation_stage", *BOUNDARY_KEYS, *SAIL_KEYS}
 MAX_JSON_BYTES = 64 * 2**20
 """Larger files are refused before parsing: no problem or solution file comes near this."""
 
@@ -557,12 +682,18 @@ _RENDEZVOUS_TYPES = {
     "max_days": (is_real, "a number of days"),
     "kernel": (_is_str, "the path of an SPK kernel"),
     "elements": (_is_str, "the path of a TOML or JSON elements file"),
+    "arrive": (_is_str, "one of \"rendezvous\", \"flyby\", \"orbit\""),
+    "objective": (_is_str, "\"min-time\" or \"max-vinf\""),
+    "vinf_depart_vector_km_s": (_is_vector, "three numbers (km/s, ECLIPJ2000)"),
+    **{k: (is_real, "a number") for k in ("vinf_depart_km_s", "vinf_arrive_min_km_s",
+                                          "vinf_arrive_max_km_s", *PATH_KEYS)},
 }
 _POINT_TO_POINT_TYPES = {
     **{k: (_is_vector, "three numbers (canonical units: AU, AU/TU)") for k in VECTOR_KEYS},
     "tf_days": (is_real, "a number of days, or null for minimum time"),
     "max_days": (is_real, "a number of days"),
     "name": (_is_str, "a string"),
+    **{k: (is_real, "a number") for k in ("vinf_depart_km_s", *PATH_KEYS)},
 }
 
 
@@ -590,7 +721,7 @@ def problem_from_dict(data: dict):
         _check_keys(data, "point-to-point", POINT_TO_POINT_KEYS, VECTOR_KEYS)
         _check_types(data, "point-to-point", _POINT_TO_POINT_TYPES)
         sail = sail_from_dict({k: data[k] for k in SAIL_KEYS if k in data})
-        args = {k: v for k, v in data.items() if k not in SAIL_KEYS and k != "kind"}
+        args = {k: v for k, v in data.items() if k not in SAIL_KEYS and k not in ("kind", "continuation_stage")}
         return PointToPoint(sail=sail, **args)
     raise InputError(f"problem kind={kind!r}: choose 'rendezvous' or 'point_to_point'.")
 
@@ -620,6 +751,8 @@ def _rendezvous_from_dict(data: dict) -> Rendezvous:
         max_days=data.get("max_days"),
         kernel=data.get("kernel"),
         elements=data.get("elements"),
+        **{k: (tuple(data[k]) if k == "vinf_depart_vector_km_s" else data[k])
+           for k in BOUNDARY_KEYS if data.get(k) is not None},
     )
     window = data.get("depart_window_tdb")
     if window:

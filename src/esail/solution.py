@@ -109,8 +109,13 @@ class Solution:
         v = self.verification
         if v["passed"]:
             return "VERIFIED: the re-integrated controls reach the target within tolerance"
-        return (f"converged but FAILED verification (miss {v['position_miss_km']:.3g} km, "
-                f"{v['velocity_miss_m_s']:.3g} m/s, control violation {v['max_control_violation']:.2g})")
+        vel = v.get("velocity_miss_m_s")
+        failed = [k[:-3].replace("_", " ") for k, ok in v.items() if k.endswith("_ok") and not ok
+                  and k != "arrival_ok"]
+        return (f"converged but FAILED verification (miss {v['position_miss_km']:.3g} km"
+                + (f", {vel:.3g} m/s" if vel is not None else "")
+                + f", control violation {v['max_control_violation']:.2g}"
+                + (f"; {', '.join(failed)} not met" if failed else "") + ")")
 
     def trajectory(self) -> dict:
         """The node history in user units: the CSV's columns as arrays."""

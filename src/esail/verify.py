@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from .errors import EphemerisRangeError
-from .units import AU_KM, TU_DAYS, VU_KM_S
+from .units import AU_KM, TU_DAYS, TU_S, VU_KM_S
 
 DEFAULT_RTOL = 1e-11
 DEFAULT_ATOL = 1e-13
@@ -34,6 +34,9 @@ Mars 36 a segment, Didymos 32), while an unconverged iterate's controls can stee
 the Sun, where DOP853 at these tolerances crawls for minutes (Earth -> Jupiter 2029, a guess
 stopped by the time budget)."""
 MIN_CALLS = 200_000
+PATH_SAMPLES_PER_SEGMENT = 9
+"""Points per segment at which a path limit (r_min, r_max) is checked along the re-integrated
+trajectory (the transcription enforces it at its nodes and collocation points)."""
 VERIFY_GRACE_S = 3.0
 """Seconds past a solve's time budget a re-integration may still run (:func:`_deadline`): a
 converged 300-segment answer re-integrates in about a second."""
@@ -245,25 +248,36 @@ def verify(solution, problem) -> dict:
     """Re-integrate ``solution``'s controls for ``problem`` and measure how well it holds."""
     sail = problem.sail
     t = np.asarray(solution.t_nodes)
-    r0, v0 = problem.departure_state()
+    values = solution.info.get("boundaries") or {}
+    # Each boundary checks its own end (esail.boundaries): the departure gives the start state
+    # (with the solved excess), the arrival measures the re-integrated end against its target.
+    r0, v0 = problem.departure_boundary.start_state(problem.et0, values.get("departure"))
     x0 = np.concatenate([r0, v0])
     nodes = np.asarray(solution.x_nodes)
     try:
         path, ends = propagate_with_defects(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
                                             nodes)
+        limits = problem.path_limits
+        radii = None
+        if limits.active:  # along the whole path, not only at the nodes
+            _, samples = propagate_segments(sail, x0, t, solution.kappa, solution.pitch, solution.clock,
+                                            dense=PATH_SAMPLES_PER_SEGMENT)
+            radii = np.concatenate([np.linalg.norm(y[:, :3], axis=1) for _, y in samples])
     except IntegrationStalled as exc:
         # Not a trajectory worth measuring: it fails, and says why, instead of hanging.
         return _failed(str(exc))
     try:
-        rf, vf = problem.arrival_state(t[-1])
+        arrival = problem.arrival_boundary.check(path[-1], problem.et0 + t[-1] * TU_S, values.get("arrival"))
         range_error = None
     except EphemerisRangeError as exc:
         # An arrival the target's ephemeris cannot place fails the verification; raising here
         # would throw away the solution the solver found (it stays inspectable and written).
-        rf = vf = np.full(3, np.nan)
+        arrival = {"position_miss_km": math.nan, "velocity_miss_m_s": math.nan, "arrival_ok": False}
         range_error = str(exc)
-    pos_miss = float(np.linalg.norm(path[-1, :3] - rf) * AU_KM)
-    vel_miss = float(np.linalg.norm(path[-1, 3:] - vf) * VU_KM_S * 1e3)
+    pos_miss, vel_miss = arrival.pop("position_miss_km"), arrival.pop("velocity_miss_m_s")
+    checks = {**arrival, **problem.departure_boundary.check(values.get("departure"))}
+    if radii is not None:
+        checks.update(limits.check(radii))
     seg_defect = float(np.max(np.linalg.norm(ends[:, :3] - nodes[1:, :3], axis=1)) * AU_KM)
     violation = 0.0
     if solution.d_raw is not None:
@@ -271,10 +285,10 @@ def verify(solution, problem) -> dict:
             rn = float(np.linalg.norm(nodes[k, :3]))
             a = sail.accel_rtn(float(solution.kappa_raw[k]), np.asarray(solution.d_raw[k]), rn)
             violation = max(violation, sail.distance(a, rn))
-    ok = (range_error is None and pos_miss <= POSITION_TOLERANCE_KM and vel_miss <= VELOCITY_TOLERANCE_M_S
+    ok = (range_error is None and all(v for k, v in checks.items() if k.endswith("_ok"))
           and violation <= CONTROL_TOLERANCE)
     extra = {"error": range_error} if range_error else {}
-    return _record(extra, pos_miss, vel_miss, seg_defect, violation, ok)
+    return _record({**extra, **checks}, pos_miss, vel_miss, seg_defect, violation, ok)
 
 
 def _failed(reason: str) -> dict:

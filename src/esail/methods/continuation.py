@@ -21,10 +21,13 @@ terminal mismatch, and the arrival phase is left free until the orbit has been r
    solve warm-started from the previous one; the last (delta = 0) is the true rendezvous.
 4. Mesh refinement until the DOP853 verification passes (:meth:`Direct.refine`).
 
-The phase freedom reuses the direct NLP's free-departure variable (``depart_offset_bounds``):
-the views below hold the departure state fixed and move the target by that shift, so the
-transcription (:mod:`esail.methods.direct`) is not touched. Only the last stage and the
-refinement solve the user's problem itself.
+Each stage is the user's problem with another arrival boundary (:meth:`esail.problem._Leg.
+with_arrival`, :mod:`esail.boundaries`): a circular orbit (:class:`~esail.boundaries.
+CircularOrbit`) or the target read a shift later, the phase free where the boundary has the
+shift as its variable; the departure, the sail and any path limit stay the problem's own, and
+the transcription (:mod:`esail.methods.direct`) reads the stage like any problem. Only the last
+stage and the refinement solve the user's problem itself. A problem whose own arrival has its
+phase free (an orbit transfer) ends after stage 2, solved from it.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import time
 import numpy as np
 
 from .. import budget
+from ..boundaries import Arrival, CircularOrbit
 from ..units import DAY_S, MU, TU_DAYS, TU_S
 from . import guess as guesses
 
@@ -92,10 +96,12 @@ circle at its semi-major axis; for them a stage at the bound is left to the old 
 
 
 def applies(problem) -> bool:
-    """Whether :func:`solve` is the direct method's first path for ``problem``."""
+    """Whether :func:`solve` is the direct method's first path for ``problem``: a body target
+    (a rendezvous, its orbit, or a flyby in minimum time), a fixed departure epoch, the flight
+    time free."""
     if getattr(problem, "kind", None) != "rendezvous" or problem.depart_offset_bounds is not None:
         return False
-    if problem.tf_fixed is not None:
+    if problem.tf_fixed is not None or problem.arrival_boundary.objective_kind != "min-time":
         return False
     a = _target_sma(problem)
     r0, _ = problem.departure_state()
@@ -123,144 +129,43 @@ def radii(r_dep: float, a_target: float) -> list[float]:
     return [first + (a_target - first) * k / n for k in range(n + 1)]
 
 
-# ----------------------------------------------------------------------------- problem views
-class _View:
-    """What the direct NLP reads from a problem, with the departure fixed and the target moved.
-
-    ``free`` (TU, TU): bounds on a further shift of the target, added to ``delta`` (the NLP's
-    free-departure variable drives it); None fixes the shift at ``delta``.
-    """
-
-    kind = "continuation-stage"
-    tf_fixed = None
-
-    def __init__(self, base, delta: float, free: tuple | None):
-        self.base, self.delta, self.free = base, float(delta), free
-        self.sail, self.et0, self.tf_bounds = base.sail, base.et0, base.tf_bounds
-        self.max_days_used = base.max_days_used
-
-    def departure_state(self):
-        return self.base.departure_state()
-
-    @property
-    def depart_offset_bounds(self):
-        return self.free
-
-    def departure_function(self):
-        import casadi as ca
-
-        r0, v0 = self.departure_state()
-        t = ca.SX.sym("t")
-        return ca.Function("departure", [t], [ca.DM(np.concatenate([r0, v0])) + 0 * t])
-
-    def at_departure(self, et: float):
-        # The NLP reports the optimised shift as a departure epoch: it is the target's shift.
-        return self._fixed(self.delta + (et - self.et0) / TU_S)
-
-    def to_dict(self) -> dict:
-        return {**self.base.to_dict(), "continuation_stage": self.label()}
-
-    # The NLP's ephemeris interface (``Rendezvous.epoch_functions``): the views' functions take
-    # the time since ``et0`` in TU, so the epoch parameter is 0; the key names the stage's
-    # target exactly (its IPOPT instance may be reused by a later stage with the same target).
-    epoch_tu = 0.0
-
-    def epoch_functions(self):
-        departure = self.departure_function() if self.free is not None else None
-        return (type(self).__name__, self.base.et0, *self._key()), self.arrival_function(), departure
+# ----------------------------------------------------------------------------- stage problems
+def circle_stage(problem, R: float, normal, phi0: float, half: float | None):
+    """``problem`` with its arrival on the circular orbit of radius ``R`` (AU) in the plane of
+    unit normal ``normal`` (:class:`esail.boundaries.CircularOrbit`, angle ``phi0`` at the
+    departure epoch), the phase free within +-``half`` TU (None: fixed)."""
+    circle = CircularOrbit(R, normal, phi0, problem.et0)
+    arrival = Arrival(circle, shift_bounds=None if half is None else (-half, half))
+    return problem.with_arrival(arrival, stage=f"circular orbit R = {R:.3f} AU")
 
 
-class CircularTarget(_View):
-    """A target on the circular orbit of radius ``R`` (AU) in the plane with unit normal
-    ``normal``, at angle ``phi0 + n (t + delta)`` from ``p_hat`` (n = R^-1.5, t in TU)."""
-
-    def __init__(self, base, R, normal, phi0, delta=0.0, free=None):
-        super().__init__(base, delta, free)
-        self.R, self.phi0 = float(R), float(phi0)
-        self.normal = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
-        node = np.cross([0.0, 0.0, 1.0], self.normal)
-        self.p_hat = node / np.linalg.norm(node) if np.linalg.norm(node) > 1e-9 else np.array([1.0, 0.0, 0.0])
-        self.q_hat = np.cross(self.normal, self.p_hat)
-        self.n = self.R ** -1.5
-
-    def angle_of(self, r) -> float:
-        """Angle of position r in this circle's plane, from p_hat (rad)."""
-        return math.atan2(float(np.dot(r, self.q_hat)), float(np.dot(r, self.p_hat)))
-
-    def _state(self, t, cos, sin):
-        ph = self.phi0 + self.n * (t + self.delta)
-        vc = self.R ** -0.5
-        r = [self.R * (cos(ph) * p + sin(ph) * q) for p, q in zip(self.p_hat, self.q_hat)]
-        v = [vc * (-sin(ph) * p + cos(ph) * q) for p, q in zip(self.p_hat, self.q_hat)]
-        return r, v
-
-    def arrival_state(self, t_tu):
-        r, v = self._state(float(t_tu), math.cos, math.sin)
-        return np.array(r), np.array(v)
-
-    def arrival_function(self):
-        import casadi as ca
-
-        t = ca.SX.sym("t")
-        r, v = self._state(t, ca.cos, ca.sin)
-        return ca.Function("arrival", [t], [ca.vertcat(*r, *v)])
-
-    def _fixed(self, delta):
-        return CircularTarget(self.base, self.R, self.normal, self.phi0, delta, None)
-
-    def _key(self) -> tuple:
-        return (self.R, self.phi0, *self.normal, self.delta, tuple(self.departure_state()[0]))
-
-    def label(self) -> str:
-        return f"circular orbit R = {self.R:.3f} AU, phase shift {self.delta:.3f} TU"
+def shifted_stage(problem, delta: float, free: tuple | None = None):
+    """``problem`` with its own target read ``delta`` TU later (``free``: a further shift, the
+    phase free within it)."""
+    name = problem.arrival_boundary.source.name
+    return problem.with_arrival(problem.arrival_boundary.with_shift(delta, free),
+                                stage=f"{name} {delta * TU_DAYS:.1f} d later")
 
 
-class ShiftedTarget(_View):
-    """The base problem's target, its ephemeris read ``delta`` TU later than the arrival epoch."""
+def _shift(sol) -> float:
+    """The arrival's solved target shift (TU) of a stage's solution."""
+    return float(((sol.info.get("boundaries") or {}).get("arrival") or {}).get("shift_tu", 0.0))
 
-    def __init__(self, base, delta, free=None, fit=None):
-        """``fit``: (span, Function) of an earlier view to share (its span covers this one's)."""
-        super().__init__(base, delta, free)
-        self._fit_span, self._fit = fit if fit is not None else (None, None)
 
-    def _span(self):
-        body = self.base.tgt_body
-        margin = (max(map(abs, self.free)) if self.free else 0.0) * TU_S + DAY_S
-        lo = max(body.span[0], self.et0 + self.delta * TU_S - margin)
-        hi = min(body.span[1], self.et0 + (self.delta * TU_DAYS + self.max_days_used) * DAY_S + margin)
-        return lo, hi
+def _circle(problem):
+    """The circular orbit a circle stage arrives on, or None."""
+    source = problem.arrival_boundary.source
+    return source if isinstance(source, CircularOrbit) else None
 
-    def _function(self):
-        if self._fit is None:
-            self._fit_span = self._span()
-            self._fit = self.base.tgt_body.casadi_state(*self._fit_span)
-        return self._fit
 
-    def arrival_state(self, t_tu):
-        return self.base.arrival_state(np.asarray(t_tu) + self.delta)
-
-    def arrival_function(self):
-        import casadi as ca
-
-        fit = self._function()
-        t = ca.SX.sym("t")
-        return ca.Function("arrival", [t], [fit(self.et0 + (t + self.delta) * TU_S)])
-
-    def _fixed(self, delta):
-        return ShiftedTarget(self.base, delta, None, self.fit)
-
-    @property
-    def fit(self):
-        """(span, Function): the ephemeris fit this view reads, for views to share."""
-        self._function()
-        return self._fit_span, self._fit
-
-    def _key(self) -> tuple:
-        self._function()
-        return (self.base.tgt_body.name, self.delta, *self._fit_span, tuple(self.departure_state()[0]))
-
-    def label(self) -> str:
-        return f"{self.base.tgt_body.name} {self.delta * TU_DAYS:.1f} d later"
+def _stage_label(view, sol) -> str:
+    """A stage by what it reached (a free shift at its optimum)."""
+    circle = _circle(view)
+    if circle is not None:
+        shift = _shift(sol) if sol.converged else view.arrival_boundary.shift_tu
+        return f"circular orbit R = {circle.R:.3f} AU, phase shift {shift:.3f} TU"
+    shift = _shift(sol) if sol.converged else view.arrival_boundary.shift_tu
+    return f"{view.arrival_boundary.source.name} {shift * TU_DAYS:.1f} d later"
 
 
 def is_final(problem, sol) -> bool:
@@ -295,11 +200,11 @@ def _bound_limited(problem, sol, view, a_target: float, reached):
     """``sol`` (a phase-free stage at the flight-time bound), its status saying why the
     continuation stops: no rendezvous found within the bound, and what would allow one."""
     bound_days = problem.tf_bounds[1] * TU_DAYS
-    where = (f"the circular orbit of {view.R:.2f} AU" if isinstance(view, CircularTarget)
+    where = (f"the circular orbit of {_circle(view).R:.2f} AU" if _circle(view) is not None
              else f"{problem.tgt_body.name}'s orbit")
     before = ""
-    if reached is not None and isinstance(reached.problem, CircularTarget):
-        before = f" (the {reached.problem.R:.2f} AU circle took {reached.tf_days:.0f} d)"
+    if reached is not None and _circle(reached.problem) is not None:
+        before = f" (the {_circle(reached.problem).R:.2f} AU circle took {reached.tf_days:.0f} d)"
     from ..problem import DEFAULT_MAX_DAYS
 
     if getattr(problem, "max_days", None) is None and bound_days < DEFAULT_MAX_DAYS - 1e-6:
@@ -331,8 +236,8 @@ def solve(direct, problem):
 
     def record(view, sol):
         # Label the stage by what it reached (a free shift is reported at its optimum).
-        label = "rendezvous" if view is problem else (sol.problem if sol.converged else view).label()
-        if getattr(view, "free", None):
+        label = "rendezvous" if view is problem else _stage_label(view, sol)
+        if view.arrival_boundary.variables:
             label += " (phase free)"
         stages.append({"stage": label,
                        "converged": sol.converged, "iterations": sol.iterations,
@@ -374,23 +279,22 @@ def solve(direct, problem):
         lam = R / a_target
         normal = (1.0 - lam) * h_dep + lam * h_tgt
         half = math.pi * R ** 1.5
+        circle = CircularOrbit(R, normal, 0.0, problem.et0)
         if sol is None:
-            view = CircularTarget(problem, R, normal, 0.0)
-            T = guesses.flight_time_estimate(r0, v0, *view.arrival_state(0.0), problem.sail.ac)
+            T = guesses.flight_time_estimate(r0, v0, *circle.state(problem.et0), problem.sail.ac)
             T = min(max(T, problem.tf_bounds[0]), problem.tf_bounds[1])
             n0 = np.linalg.norm(np.cross(r0, v0)) / (r0 @ r0)
-            sweep = 0.5 * (n0 + view.n) * T
+            sweep = 0.5 * (n0 + circle.n) * T
             # Place the circle's point where the natural sweep ends at time T.
-            phi0 = view.angle_of(r0) + sweep - view.n * T
-            view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
+            phi0 = circle.angle_of(r0) + sweep - circle.n * T
+            view = circle_stage(problem, R, normal, phi0, half)
             rf_c, vf_c = view.arrival_state(T)
             shape = guesses.cubic_shape(r0, v0, rf_c, vf_c, T, sweep)
             trial = record(view, cold.solve_shape(view, shape, sweep, verify=False))
         else:
-            view = CircularTarget(problem, R, normal, 0.0)
             # The previous stage's arrival azimuth, reached at its flight time.
-            phi0 = view.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - view.n * sol.tf
-            view = CircularTarget(problem, R, normal, phi0, 0.0, (-half, half))
+            phi0 = circle.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - circle.n * sol.tf
+            view = circle_stage(problem, R, normal, phi0, half)
             trial = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
         if near_circular and _at_bound(problem, trial):
             return finish(_bound_limited(problem, trial, view, a_target, sol))
@@ -421,24 +325,37 @@ def solve(direct, problem):
     if run.expired():
         return finish(sol)
     run.stage("continuation: the target's orbit, phase free")
-    view = ShiftedTarget(problem, delta0, (lo - delta0, hi - delta0))  # (further shifts)
+    view = shifted_stage(problem, delta0, (lo - delta0, hi - delta0))  # (further shifts)
     previous = sol
     sol = record(view, warm.solve_from_solution(view, sol, stall_iter=STAGE_STALL_ITER))
     if _at_bound(problem, sol):
         return finish(_bound_limited(problem, sol, view, a_target, previous))
     if not sol.converged:
         return finish(sol)
-    delta = sol.problem.delta
+    delta = _shift(sol)
+
+    if problem.arrival_boundary.variables:
+        # The problem's own arrival has its phase free (an orbit transfer): that stage was the
+        # problem itself up to where the phase is counted from; solve it from there.
+        if run.expired():
+            return finish(sol)
+        run.stage("continuation: the orbit transfer")
+        sol = record(problem, warm.solve_from_solution(problem, sol, stall_iter=STAGE_STALL_ITER))
+        if not sol.converged:
+            return finish(sol)
+        sol.verify()
+        if not sol.verified and direct.segments is None:
+            sol = direct.refine(problem, sol)
+        return finish(sol)
 
     # 3. Homotopy of the phase shift to zero; the last solve is the user's problem.
     step = period / HOMOTOPY_STEPS_PER_PERIOD
-    fit = view.fit
     while True:
         if run.expired():
             return finish(sol)
         nxt = math.copysign(max(abs(delta) - step, 0.0), delta)
         run.stage(f"continuation: phase homotopy, {nxt * TU_DAYS:.0f} d from the rendezvous")
-        target = problem if nxt == 0.0 else ShiftedTarget(problem, nxt, None, fit)
+        target = problem if nxt == 0.0 else shifted_stage(problem, nxt)
         trial = warm.solve_from_solution(target, sol, stall_iter=STAGE_STALL_ITER)
         record(target, trial)
         if trial.converged:
@@ -457,4 +374,4 @@ def solve(direct, problem):
     return finish(sol)
 
 
-__all__ = ["applies", "solve", "radii", "CircularTarget", "ShiftedTarget", "THRUST_TO_GRAVITY", "BOUND_FRACTION", "is_final"]
+__all__ = ["applies", "solve", "radii", "circle_stage", "shifted_stage", "THRUST_TO_GRAVITY", "BOUND_FRACTION", "is_final"]

@@ -211,8 +211,9 @@ class Direct:
             if run.expired():
                 break
             v = sol.verification or {}
+            vel = v.get("velocity_miss_m_s", math.inf)  # (None: a flyby, velocity free)
             ratio = max(v.get("position_miss_km", math.inf) / POSITION_TOLERANCE_KM,
-                        v.get("velocity_miss_m_s", math.inf) / VELOCITY_TOLERANCE_M_S)
+                        0.0 if vel is None else vel / VELOCITY_TOLERANCE_M_S)
             factor = min(4.0, max(1.5, 1.3 * ratio ** (1.0 / (2 * self.degree))))
             n_new = int(math.ceil(len(sol.kappa) * factor))
             if n_new > MAX_SEGMENTS:
@@ -321,13 +322,14 @@ class Direct:
         n_seg = self.segments or len(previous.kappa)
         if (point is not None and point.get("segments") == n_seg and point.get("degree") == self.degree
                 and point.get("free_departure") == (problem.depart_offset_bounds is not None)
-                and point.get("lifted_controls") == uses_lifted_controls(problem, self.lifted)):
+                and point.get("lifted_controls") == uses_lifted_controls(problem, self.lifted)
+                and _layout(point.get("boundary_layout")) == _layout(boundary_layout(problem))):
             sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm)
             sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution (exact point)"})
             return sol
         x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
         sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
-                                    extra_options=warm)
+                                    extra_options=warm, values=previous.info.get("boundaries"))
         sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution"})
         return sol
 
@@ -337,19 +339,25 @@ class Direct:
         x = np.asarray(point["x"], dtype=float)
         states = x[: NX * n_pts].reshape((n_pts, NX))
         controls = x[NX * n_pts: NX * n_pts + 4 * point["segments"]].reshape((-1, 4))
+        n_own = NX * n_pts + 4 * point["segments"] + 1 + (1 if point["free_departure"] else 0)
         return self.solve_from_guess(problem, states, controls, float(x[NX * n_pts + 4 * point["segments"]]),
                                      max_iter=max_iter, extra_options=extra_options,
                                      multipliers=(point["lam_x"], point["lam_g"]), nlp_controls=True,
                                      departure_shift=((point["departure_et"] - problem.et0) / TU_S
-                                                      if point["free_departure"] else 0.0))
+                                                      if point["free_departure"] else 0.0),
+                                     boundary_guess=x[n_own:])
 
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
                          extra_options=None, verify=True, multipliers=None,
-                         departure_shift=0.0, nlp_controls=False) -> Solution:
+                         departure_shift=0.0, nlp_controls=False, values=None,
+                         boundary_guess=None) -> Solution:
         """Solve from mesh-point states (N (degree+1) + 1, 7), controls (N, 4) = (kappa, d), the
         Sundman constant and (optionally) IPOPT's multipliers (lam_x, lam_g) and, with a free
         departure, the departure shift (TU). ``nlp_controls``: the controls are already in the
-        NLP's own (lifted) form, as in a ``Solution.nlp_point``."""
+        NLP's own (lifted) form, as in a ``Solution.nlp_point``. The boundaries' variables
+        start from ``boundary_guess`` (the NLP's own values, as in a point) or from their
+        guesses given a solution's recorded ``values`` (``info["boundaries"]``), or their
+        defaults."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
         opts = {
@@ -369,6 +377,13 @@ class Direct:
         free_departure = problem.depart_offset_bounds is not None
         if free_departure:
             w0 = np.append(w0, departure_shift)
+        ends = _ends(problem)
+        n_own = w0.size
+        if boundary_guess is None:
+            w0 = np.concatenate([w0, *[end.variable_guess(values.get(end.side) if values else None)
+                                       for end in ends]])
+        else:
+            w0 = np.concatenate([w0, boundary_guess])
         start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
         build_s = time.perf_counter() - t_build
         t_solve = time.perf_counter()
@@ -382,18 +397,31 @@ class Direct:
         X = W[:: self.degree + 1]  # the segment boundaries
         U = unlift(problem, w[NX * n_pts: NX * n_pts + 4 * n_seg].reshape((n_seg, 4)), self.lifted)
         c_opt = float(w[NX * n_pts + 4 * n_seg])
+        # What the boundaries' variables came to (the departure excess, the arrival phase, the
+        # arrival excess), recorded for the verification and the reader.
+        boundaries, at = {}, n_own
+        t_dep_et = problem.et0 + (float(w[n_own - 1]) * TU_S if free_departure else 0.0)
+        for end in ends:
+            z = w[at: at + end.variables]
+            at += end.variables
+            boundaries[end.side] = (end.values(z, W[-1, :6], t_dep_et + W[-1, 6] * TU_S)
+                                    if end.side == "arrival" else end.values(z))
+        if "departure" not in boundaries:
+            boundaries["departure"] = problem.departure_boundary.values(np.zeros(0))
         if free_departure:
             # The answer is a fixed-departure problem at the optimised epoch, verified as such.
-            et_opt = problem.et0 + float(w[-1]) * TU_S
+            et_opt = problem.et0 + float(w[n_own - 1]) * TU_S
             problem = problem.at_departure(et_opt)
         sol = _to_solution(problem, self, X, U, stats, build_s, solve_s)
+        sol.info["boundaries"] = boundaries
         sol.nlp_point = {"segments": n_seg, "degree": self.degree, "free_departure": free_departure,
                          "lifted_controls": uses_lifted_controls(problem, self.lifted),
                          "departure_et": et_opt if free_departure else problem.et0, "x": w, "lam_x": np.asarray(res["lam_x"]).ravel(),
                          "lam_g": np.asarray(res["lam_g"]).ravel()}
+        sol.nlp_point["boundary_layout"] = boundary_layout(problem)
         if free_departure:
             sol.info["departure_et"] = et_opt
-            sol.info["departure_shift_days"] = float(w[-1]) * TU_DAYS
+            sol.info["departure_shift_days"] = float(w[n_own - 1]) * TU_DAYS
         sol.info["sundman_c"] = c_opt
         # The guess's node path (AU, TU) is kept so figures can show where the solve started.
         x_guess_nodes = x_guess[:: self.degree + 1]
@@ -505,7 +533,27 @@ def _nlp_key(problem, fit_key, n_seg: int, degree: int, lifted: bool, graph: str
     """Everything :func:`_symbolic`'s expressions depend on."""
     free_departure = problem.depart_offset_bounds is not None
     return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None,
-            uses_lifted_controls(problem, lifted), graph)
+            uses_lifted_controls(problem, lifted), graph, problem.boundary_structure(),
+            problem.departure_fixed_by_bounds)
+
+
+def _ends(problem):
+    """The departure and arrival boundaries, in the order their variables and constraints
+    follow the transcription's own; the departure's are left out when its node is fixed by
+    bounds (:attr:`esail.problem._Leg.departure_fixed_by_bounds`)."""
+    ends = [] if problem.departure_fixed_by_bounds else [problem.departure_boundary]
+    return ends + [problem.arrival_boundary]
+
+
+def boundary_layout(problem) -> tuple:
+    """The sizes of the boundaries' variable blocks (a warm start's point must match them)."""
+    return tuple((end.side, end.variables) for end in _ends(problem))
+
+
+def _layout(layout) -> tuple:
+    """A layout as read back from JSON (lists) or absent (a point written before boundaries had
+    variables): its non-empty blocks, comparable."""
+    return tuple((str(side), int(n)) for side, n in (layout or ()) if int(n))
 
 
 def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True,
@@ -582,15 +630,26 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
         gset = [gfun(U[:, k]) for k in range(n_seg)]
     tf = W[6, n_pts - 1]
     T0 = sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)
-    if not free_departure:
-        terminal = [W[:6, n_pts - 1] - arrival(epoch + tf)]
-    else:
-        terminal = [W[:6, 0] - departure(epoch + T0), W[:6, n_pts - 1] - arrival(epoch + T0 + tf)]
+    t_dep = epoch + T0 if free_departure else epoch
+    # The boundaries own their rows and variables (esail.boundaries): departure, then arrival.
+    terminal, extra, objective = [], [], None
+    for end in _ends(problem):
+        z = sym(f"z_{end.side}", end.variables)
+        if end.side == "departure":
+            terminal += end.constraints(W[:6, 0], t_dep, departure, z)
+        else:
+            terminal += end.constraints(W[:6, n_pts - 1], t_dep + tf, arrival, z)
+            objective = end.objective(W[:6, n_pts - 1], t_dep + tf, arrival, z)
+        extra.append(z)
+    if problem.path_limits.active:
+        terminal += problem.path_limits.constraints(W[:3, :])
     g = ca.vertcat(*eqs, *gset, *terminal)
     w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
     if free_departure:
         w = ca.vertcat(w, T0)
-    objective = tf if problem.tf_fixed is None else 0 * tf
+    w = ca.vertcat(w, *extra)
+    if objective is None:
+        objective = tf if problem.tf_fixed is None else 0 * tf
     return {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
 
 
@@ -601,15 +660,18 @@ def _bounds(problem, n_seg: int, degree: int, lifted: bool = True) -> dict:
     cons = _control_constraints(problem, *_placeholder_controls(), lifted)
     shift = problem.depart_offset_bounds
     n_dyn = NX * degree * n_seg + NX * n_seg
-    n_term = 6 if shift is None else 12
-    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), np.zeros(n_term)])
-    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), np.zeros(n_term)])
+    ends = _ends(problem)
+    rows = [end.constraint_bounds() for end in ends]
+    if problem.path_limits.active:
+        rows.append(problem.path_limits.constraint_bounds(n_pts))
+    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), *[lo for lo, _ in rows]])
+    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), *[hi for _, hi in rows]])
 
-    r0, v0 = problem.departure_state()
     t_lo, t_hi = problem.tf_bounds
     xlo = np.tile([-60.0] * 3 + [-5.0] * 3 + [0.0], (n_pts, 1))
     xhi = np.tile([60.0] * 3 + [5.0] * 3 + [t_hi], (n_pts, 1))
-    if shift is None:
+    if problem.departure_fixed_by_bounds:
+        r0, v0 = problem.departure_state()
         xlo[0] = xhi[0] = np.concatenate([r0, v0, [0.0]])
     else:
         xlo[0, 6] = xhi[0, 6] = 0.0
@@ -625,6 +687,9 @@ def _bounds(problem, n_seg: int, degree: int, lifted: bool = True) -> dict:
     if shift is not None:
         lbx = np.append(lbx, shift[0])
         ubx = np.append(ubx, shift[1])
+    for end in ends:
+        lo, hi = end.variable_bounds()
+        lbx, ubx = np.concatenate([lbx, lo]), np.concatenate([ubx, hi])
     return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": problem.epoch_tu, "n_pts": n_pts}
 
 

@@ -243,7 +243,13 @@ def _summary(solution, method_text: str) -> dict:
     if v:
         tol = v.get("tolerances", {})
         rows["position miss"] = f"{v['position_miss_km']:.3f} km (tolerance {tol.get('position_km', float('nan')):g} km)"
-        rows["velocity miss"] = f"{v['velocity_miss_m_s']:.5f} m/s (tolerance {tol.get('velocity_m_s', float('nan')):g} m/s)"
+        if v.get("velocity_miss_m_s") is not None:  # (a flyby's arrival velocity is free)
+            rows["velocity miss"] = f"{v['velocity_miss_m_s']:.5f} m/s (tolerance {tol.get('velocity_m_s', float('nan')):g} m/s)"
+        for key, label in (("arrival_vinf_km_s", "arrival v-infinity"), ("departure_vinf_km_s", "departure v-infinity")):
+            if v.get(key) is not None:
+                rows[label] = f"{v[key]:.4f} km/s"
+        if v.get("min_r_au") is not None:
+            rows["distance from the Sun"] = f"{v['min_r_au']:.4f} to {v['max_r_au']:.4f} AU"
         rows["max segment defect"] = f"{v['max_segment_defect_km']:.3f} km"
         rows["max control violation"] = f"{v['max_control_violation']:.2e} of the local scale"
     rows["verdict"] = solution.verdict()
