@@ -22,6 +22,7 @@ import numpy as np
 from . import __version__
 from .epochs import et_to_iso
 from .errors import InputError
+from .jsonsafe import to_jsonable
 from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
 
 SCHEMA_VERSION = 1
@@ -131,10 +132,8 @@ class Solution:
     def to_dict(self) -> dict:
         """The solution.json document (docs/solution-schema.md). A point-to-point problem has
         states but no epoch: its ``departure_tdb`` and ``arrival_tdb`` are None."""
-        from .cli.common import _clean
-
         dated = getattr(self.problem, "kind", None) != "point_to_point"
-        return _clean({
+        return to_jsonable({
             "schema_version": SCHEMA_VERSION,
             "esail_version": __version__,
             "problem": self.problem.to_dict(),

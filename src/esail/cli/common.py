@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import functools
 import json
-import math
 import os
 import sys
 
 import typer
+
+from ..jsonsafe import to_jsonable
 
 FRAME_NOTE = "heliocentric ecliptic J2000 (SPICE ECLIPJ2000), epochs TDB"
 
@@ -31,25 +32,8 @@ def console():
     return Console(highlight=False)
 
 
-def _clean(obj):
-    """Make a value JSON-safe: NumPy scalars/arrays to Python, non-finite floats to None."""
-    import numpy as np
-
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, np.generic):
-        return _clean(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
 def print_json(data) -> None:
-    sys.stdout.write(json.dumps(_clean(data), indent=2) + "\n")
+    sys.stdout.write(json.dumps(to_jsonable(data), indent=2) + "\n")
 
 
 def fail(message: str, code: int = EXIT_BAD_INPUT) -> None:

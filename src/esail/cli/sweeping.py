@@ -234,10 +234,10 @@ def write_csv(rows, path: Path, columns: list[str]) -> str:
 def write_json(data, path: Path) -> str:
     import json
 
+    from ..jsonsafe import to_jsonable
     from ..solution import atomic_write
-    from .common import _clean
 
-    atomic_write(Path(path), json.dumps(_clean(data), indent=1))
+    atomic_write(Path(path), json.dumps(to_jsonable(data), indent=1))
     return str(path)
 
 
