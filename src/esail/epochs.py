@@ -26,11 +26,12 @@ from functools import lru_cache
 from importlib import resources
 
 from .errors import InputError
+from .tdb_dates import J2000_DATETIME as _J2000_DT
+from .tdb_dates import et_to_datetime, et_to_iso, et_to_iso_ms  # noqa: F401  (re-exported)
 
 J2000_JD = 2451545.0
 DAY_S = 86_400.0
 TT_MINUS_TAI_S = 32.184
-_J2000_DT = _dt.datetime(2000, 1, 1, 12, 0, 0)
 
 
 @lru_cache(maxsize=1)
@@ -97,29 +98,6 @@ def jd_to_et(jd_tdb: float) -> float:
 def et_to_jd(et: float) -> float:
     """TDB seconds past J2000 -> Julian date (TDB)."""
     return J2000_JD + float(et) / DAY_S
-
-
-def et_to_datetime(et: float) -> _dt.datetime:
-    """TDB seconds past J2000 -> naive datetime on the TDB scale."""
-    return _J2000_DT + _dt.timedelta(seconds=float(et))
-
-
-def et_to_iso(et: float, *, seconds: bool = True) -> str:
-    """TDB seconds past J2000 -> ``YYYY-MM-DDTHH:MM:SS`` (TDB), rounded to the second."""
-    moment = et_to_datetime(round(float(et)))
-    return moment.strftime("%Y-%m-%dT%H:%M:%S" if seconds else "%Y-%m-%d")
-
-
-def et_to_iso_ms(et: float) -> str:
-    """TDB seconds past J2000 -> ``YYYY-MM-DDTHH:MM:SS.sss`` (TDB), rounded to the millisecond.
-
-    For messages that compare epochs near a boundary, where whole seconds would print two
-    different epochs the same.
-    """
-    if not math.isfinite(float(et)):
-        return repr(float(et))
-    moment = _J2000_DT + _dt.timedelta(milliseconds=round(float(et) * 1000.0))
-    return moment.isoformat(timespec="milliseconds")
 
 
 _JD = re.compile(r"^\s*JD\s*([0-9]+(?:\.[0-9]*)?)\s*(TDB)?\s*$", re.IGNORECASE)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .tdb_dates import et_to_iso_ms
+
 
 class EsailError(Exception):
     """Base class of every error esail raises on purpose."""
@@ -34,8 +36,6 @@ class EphemerisRangeError(InputError):
     """
 
     def __init__(self, body: str, epoch: float, start: float, end: float, source: str = ""):
-        from .epochs import et_to_iso_ms
-
         self.body, self.epoch, self.start, self.end, self.source = body, epoch, start, end, source
         where = f" ({source})" if source else ""
         # Milliseconds and the distance outside: an epoch a second past the end must not
