@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+from ._version import __version__  # noqa: F401  (esail.__version__)
 
-__version__ = "0.1.0"
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 _API = frozenset({

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .epochs import et_to_iso
 from .errors import InputError
 from .jsonsafe import to_jsonable

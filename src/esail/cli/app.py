@@ -10,7 +10,7 @@ from typing import Optional, Tuple
 
 import typer
 
-from .. import __version__
+from .._version import __version__
 from ..budget import DEFAULT_MAX_TIME_S
 from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
 from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)

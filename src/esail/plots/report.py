@@ -191,7 +191,7 @@ def report_html(source, *, per_segment: int = 24) -> str:
     import plotly
     from plotly.offline import get_plotlyjs
 
-    from .. import __version__
+    from .._version import __version__
 
     d = source if isinstance(source, PlotData) else from_solution(source, per_segment=per_segment)
     verified = bool(d.verification and d.verification.get("passed"))

@@ -26,7 +26,7 @@ import sqlite3
 import time
 from pathlib import Path
 
-from .. import __version__
+from .._version import __version__
 from ..errors import InputError
 
 SCHEMA_VERSION = 1
