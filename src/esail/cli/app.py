@@ -244,7 +244,7 @@ def transfer(
     from ..budget import ProgressPrinter, solving
 
     from .. import verify
-    from ..plots import render
+    from ..plots import figures, render  # noqa: F401  (figures before the fork: the workers inherit it)
 
     # Helper processes forked now import SciPy's integrators (the verification) and, for
     # figures, matplotlib while IPOPT runs (docs/figures.md, esail.verify.start_worker).

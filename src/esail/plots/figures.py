@@ -433,6 +433,12 @@ def solution_figures(source) -> dict:
     return {name: globals()[name](d) for name in SOLUTION_FIGURES}
 
 
+def _render_one(data, name: str, path: str, dpi: int) -> str:
+    """In a worker of :mod:`esail.plots.render`: draw solution figure ``name`` from ``data``
+    (PlotData) into ``path``."""
+    return save_png(globals()[name](data), path, dpi=dpi)
+
+
 def save_figures(source, out_dir, dpi: int = 150) -> dict:
     """Write every solution figure as ``out_dir/<name>.png``; returns {name: path}."""
     out = Path(out_dir)
@@ -445,7 +451,7 @@ def save_figures(source, out_dir, dpi: int = 150) -> dict:
         from concurrent.futures.process import BrokenProcessPool
 
         try:
-            jobs = {name: pool.submit(render.render_one, d, name, str(out / f"{name}.png"), dpi)
+            jobs = {name: pool.submit(_render_one, d, name, str(out / f"{name}.png"), dpi)
                     for name in SOLUTION_FIGURES}
             return {name: job.result() for name, job in jobs.items()}
         except BrokenProcessPool:  # a worker died (killed, out of memory): draw them here

@@ -5,7 +5,8 @@ load 1-2: matplotlib's import 0.8 s, each of the six solution figures 0.35-0.65 
 constrained layout is about two thirds: 0.12-0.17 s without it), against 1.4-1.6 s for the
 whole command without figures. :func:`start` forks ``RENDER_WORKERS`` processes that import
 matplotlib while the caller solves; :func:`esail.plots.figures.save_figures` then hands them
-one figure each, as they come free. The files are the same bytes as a serial render (the same
+one figure each, as they come free (this module knows nothing of the figures: it is the
+pool they are drawn in). The files are the same bytes as a serial render (the same
 code draws them). Without :func:`start`, figures render serially in the calling process.
 """
 
@@ -59,15 +60,8 @@ def _warm() -> None:
     import matplotlib.backends.backend_agg  # noqa: F401
     import matplotlib.figure  # noqa: F401
     import mpl_toolkits.mplot3d  # noqa: F401
-
-    from . import figures  # noqa: F401
-
-
-def render_one(data, name: str, path: str, dpi: int) -> str:
-    """In a worker: draw solution figure ``name`` from ``data`` (PlotData) into ``path``."""
-    from . import figures
-
-    return figures.save_png(getattr(figures, name)(data), path, dpi=dpi)
+    # Not esail.plots.figures: it imports this module (for the pool), and the callers that
+    # fork early (esail transfer) import it before start(), so the workers inherit it.
 
 
 __all__ = ["start", "stop", "executor", "RENDER_WORKERS"]
