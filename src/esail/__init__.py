@@ -27,9 +27,21 @@ from __future__ import annotations
 
 import os
 
+from . import plotting as _plotting
 from ._version import __version__  # noqa: F401  (esail.__version__)
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def _plots():
+    # The package root wires the plotting layer into Solution (esail.plotting): esail.plots
+    # imports esail.solution, so esail.solution cannot import it.
+    from . import plots
+
+    return plots
+
+
+_plotting.install(_plots)
 
 
 _API = frozenset({

@@ -4,7 +4,8 @@ A :class:`Solution` holds the discretised trajectory in canonical units (node ti
 from departure, node states [r AU, v AU/TU] in ECLIPJ2000) and the control history, piecewise
 constant per segment [t_k, t_k+1] in the RTN frame, as throttle kappa, pitch and clock
 (radians). It can verify itself (:mod:`esail.verify`), write itself as JSON and CSV in user
-units (days, km, km/s, degrees), and be read back.
+units (days, km, km/s, degrees), be read back, and draw itself through the plotting layer
+(:mod:`esail.plotting`; this core module does not import :mod:`esail.plots`).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from ._version import __version__
 from .epochs import et_to_iso
 from .errors import InputError
 from .jsonsafe import to_jsonable
+from .plotting import plotter
 from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
 
 SCHEMA_VERSION = 1
@@ -225,23 +227,21 @@ class Solution:
         return cls.from_dict(read_json_object(source, f"solution {source}"))
 
     # ---------------------------------------------------------------- figures
+    # Drawn by the plotting layer, esail.plots, reached through esail.plotting: it imports
+    # this module, so this module does not import it.
     def plot(self, out_dir: str | Path | None = None, dpi: int = 150) -> dict:
         """The figures of :mod:`esail.plots.figures` (needs the ``plots`` extra).
 
         Without ``out_dir``: {name: matplotlib Figure}. With it: writes ``<name>.png`` there
         and returns {name: path}.
         """
-        from .plots import figures
-
         if out_dir is None:
-            return figures.solution_figures(self)
-        return figures.save_figures(self, out_dir, dpi=dpi)
+            return plotter().solution_figures(self)
+        return plotter().save_figures(self, out_dir, dpi=dpi)
 
     def report(self, path: str | Path = "report.html") -> str:
         """Write the self-contained interactive HTML report (:mod:`esail.plots.report`)."""
-        from .plots.report import write_report
-
-        return write_report(self, path)
+        return plotter().write_report(self, path)
 
     @property
     def grade(self) -> int:
@@ -309,17 +309,12 @@ class Solution:
         (stage / "trajectory.csv").write_text(buf.getvalue())
         paths = {"trajectory": str(stage / "trajectory.csv")}
         if plots or report:
-            from .plots.data import from_solution
-
-            data = from_solution(self)  # one re-integration for every figure
+            drawing = plotter()
+            data = drawing.from_solution(self)  # one re-integration for every figure
             if plots:
-                from .plots.figures import save_figures
-
-                paths.update(save_figures(data, stage, dpi=dpi))
+                paths.update(drawing.save_figures(data, stage, dpi=dpi))
             if report:
-                from .plots.report import write_report
-
-                paths["report"] = write_report(data, stage / "report.html")
+                paths["report"] = drawing.write_report(data, stage / "report.html")
         return paths
 
 

@@ -4,7 +4,10 @@
 * :mod:`esail.plots.figures`: matplotlib PNG figures (Agg, no pyplot state);
 * :mod:`esail.plots.report`: one self-contained, offline HTML report (plotly.js embedded).
 
-Nothing heavy is imported until a figure or report is asked for.
+Nothing heavy is imported until a figure or report is asked for. This package is the
+plotting layer that :class:`~esail.solution.Solution` draws itself with
+(:class:`esail.plotting.Plotter`: ``from_solution``, ``solution_figures``, ``save_figures``,
+``write_report``); the package root installs it there.
 """
 
 from __future__ import annotations
