@@ -10,7 +10,7 @@ from typing import Optional, Tuple
 
 import typer
 
-from .. import __version__
+from .._version import __version__
 from ..budget import DEFAULT_MAX_TIME_S
 from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
 from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)
@@ -244,7 +244,7 @@ def transfer(
     from ..budget import ProgressPrinter, solving
 
     from .. import verify
-    from ..plots import render
+    from ..plots import figures, render  # noqa: F401  (figures before the fork: the workers inherit it)
 
     # Helper processes forked now import SciPy's integrators (the verification) and, for
     # figures, matplotlib while IPOPT runs (docs/figures.md, esail.verify.start_worker).
