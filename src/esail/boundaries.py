@@ -303,6 +303,11 @@ class Arrival:
         self.shift_tu = float(self.shift_tu)
 
     @property
+    def described(self) -> str:
+        """The kind with its article, for messages ("a flyby arrival")."""
+        return f"{'an' if self.kind[0] in 'aeiou' else 'a'} {self.kind} arrival"
+
+    @property
     def kind(self) -> str:
         if self.match == "position":
             return "flyby"

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -95,7 +96,17 @@ class Solution:
         the solver stopped on before proving it optimal); converged only; failed. Then the
         shorter flight."""
         grade = (0 if self.converged else 1) if self.verified else (2 if self.converged else 3)
-        return grade, self.tf
+        return grade, self.cost
+
+    @property
+    def cost(self) -> float:
+        """The objective's value, smaller is better: the flight time (TU), or for a flyby that
+        maximises its arrival speed, minus that speed (km/s; inf when not recorded)."""
+        end = getattr(self.problem, "arrival_boundary", None)
+        if end is not None and end.objective_kind == "max-vinf":
+            speed = ((self.info.get("boundaries") or {}).get("arrival") or {}).get("vinf_speed_km_s")
+            return -float(speed) if speed is not None else math.inf
+        return self.tf
 
     def verify(self) -> dict:
         """Re-integrate the control history independently (DOP853) and store the figures."""

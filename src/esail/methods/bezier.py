@@ -37,6 +37,7 @@ from ..errors import InputError
 from ..solution import Solution
 from ..units import TU_DAYS
 from . import guess as guesses
+from . import ipopt
 
 DEFAULT_DEGREE = 12
 DEFAULT_CHECK_POINTS = 150
@@ -64,9 +65,35 @@ fraction longer than the best feasible shape so far is not refined: added check 
 constrain it further, so it can neither become the best shape nor a hybrid rival
 (:data:`esail.methods.hybrid.RIVAL_MARGIN`, the same 5 %). Earth -> Mars 2029: the revs-1
 shape (1139 d against 504 d) skips four re-solves, 0.16 s of 0.5 s."""
+BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "quality-function"}
+"""IPOPT's barrier update in every Bezier solve unless ``ipopt_options`` say otherwise."""
 REFINE_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-3,
                 "warm_start_bound_push": 1e-5, "warm_start_mult_bound_push": 1e-5}
 """IPOPT settings of the warm re-solves after check points were added."""
+
+
+class UnsupportedProblem(InputError):
+    """The problem has a boundary or a limit the Bezier shapes cannot represent."""
+
+
+def unsupported(problem) -> str | None:
+    """What of ``problem`` the Bezier NLP cannot represent, or None.
+
+    Its shapes fix four control points per coordinate from the two end states: both ends must
+    be pinned to a known state (no departure excess, no free arrival velocity or phase), the
+    objective the flight time, and no path limit enforced (its check points carry the sail's
+    set only)."""
+    missing = []
+    dep, arr = problem.departure_boundary, problem.arrival_boundary
+    if not dep.pinned:
+        missing.append("a departure v-infinity")
+    if not arr.pinned:
+        missing.append(arr.described)
+    if arr.objective_kind != "min-time":
+        missing.append(f"the objective {arr.objective_kind}")
+    if problem.path_limits.active:
+        missing.append("a distance limit (r_min/r_max)")
+    return " or ".join(missing) if missing else None
 
 
 # --------------------------------------------------------------------------- Bernstein basis
@@ -488,6 +515,11 @@ class Bezier:
 
     def solve_shapes(self, problem) -> list[ShapeResult]:
         """One NLP solve per revolution-count candidate (the NLP is built once per problem)."""
+        reason = unsupported(problem)
+        if reason is not None:
+            raise UnsupportedProblem(
+                f"the Bezier method cannot pose {reason}; use --method direct, or --method hybrid "
+                "(which then goes straight to the direct method).")
         if problem.sail.throttle == "on":
             raise InputError(
                 "throttle (--throttle) = 'on': a Bezier shape cannot keep the thrust on the "
@@ -748,20 +780,9 @@ class Bezier:
             return entry
         import casadi as ca
 
-        opts = {
-            "ipopt.print_level": 5 if self.verbose else 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": max_iter,
-            "ipopt.tol": self.tol,
-            "ipopt.constr_viol_tol": self.constr_tol,
-            "ipopt.acceptable_iter": 0,
-            "ipopt.mu_strategy": "adaptive",
-            "ipopt.mu_oracle": "quality-function",
-        }
-        if warm:
-            opts.update({f"ipopt.{k}": v for k, v in REFINE_IPOPT.items()})
-        opts.update({f"ipopt.{k}": v for k, v in self.ipopt_options.items()})
+        opts = ipopt.options(max_iter=max_iter, tol=self.tol, constr_tol=self.constr_tol,
+                             verbose=self.verbose, barrier=BARRIER,
+                             extra={**(REFINE_IPOPT if warm else {}), **self.ipopt_options})
         if self.structured_derivatives:
             opts.update(nlp["options"])
         expr = nlp["nlp"]

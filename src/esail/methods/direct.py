@@ -31,6 +31,7 @@ from ..errors import InputError
 from ..solution import Solution
 from ..units import TU_DAYS, TU_S
 from . import guess as guesses
+from . import ipopt
 
 NX = 7  # r (3), v (3), t
 MAX_SEGMENTS = 5000
@@ -179,18 +180,18 @@ class Direct:
         shortest first and dropped once they cannot beat the best verified flight.
         """
         best = None
-        for sol in sorted((s for s in sols if s.converged), key=lambda s: s.tf):
-            if best is not None and sol.tf >= best.tf:
+        for sol in sorted((s for s in sols if s.converged), key=lambda s: s.cost):
+            if best is not None and sol.cost >= best.cost:
                 break
             if sol.verification is None:
                 sol.verify()
             if not sol.verified and self.segments is None and not budget.current().expired():
                 sol = self.refine(problem, sol)
                 tried.append(_summary(sol, revs=sol.info.get("revs"), refined=True))
-            if sol.verified and (best is None or sol.tf < best.tf):
+            if sol.verified and (best is None or sol.cost < best.cost):
                 best = sol
         if best is None:
-            best = min(sols, key=lambda s: (0 if s.converged else 1, s.tf))
+            best = min(sols, key=lambda s: (0 if s.converged else 1, s.cost))
         if best.verification is None:
             best.verify()
         return best
@@ -360,17 +361,9 @@ class Direct:
         defaults."""
         t_build = time.perf_counter()
         n_seg = u_guess.shape[0]
-        opts = {
-            "ipopt.print_level": 5 if self.verbose else 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": max_iter or self.max_iter,
-            "ipopt.tol": self.tol,
-            "ipopt.constr_viol_tol": self.constr_tol,
-            "ipopt.acceptable_iter": 0,
-            **{f"ipopt.{k}": v for k, v in BARRIER.items()},
-        }
-        opts.update({f"ipopt.{k}": v for k, v in {**(extra_options or {}), **self.ipopt_options}.items()})
+        opts = ipopt.options(max_iter=max_iter or self.max_iter, tol=self.tol, constr_tol=self.constr_tol,
+                             verbose=self.verbose, barrier=BARRIER,
+                             extra={**(extra_options or {}), **self.ipopt_options})
         solver, monitor, nlp = _solver(problem, n_seg, self.degree, opts, self.lifted, self.graph)
         u0 = u_guess if nlp_controls else lift(problem, u_guess, self.lifted)
         w0 = np.concatenate([x_guess.T.ravel(order="F"), u0.T.ravel(order="F"), [c_guess]])

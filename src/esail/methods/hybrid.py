@@ -127,6 +127,18 @@ class Hybrid:
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
+        from .bezier import unsupported
+
+        reason = unsupported(problem)
+        if reason is not None:
+            # No shape can represent it: the direct method's own path, saying why.
+            run.stage(f"hybrid: the Bezier shapes cannot pose {reason}; the direct method alone")
+            sol = self._cold_direct().solve(problem)
+            sol.method = self.to_dict()
+            sol.info["bezier"] = None
+            sol.info["bezier_skipped"] = f"the Bezier method cannot pose {reason}"
+            sol.info["wall_time_s"] = time.perf_counter() - t0
+            return sol
         shape_problem = throttle.free_throttle(problem)
         with run.share(BEZIER_SHARE, "the Bezier stage"):
             results = self.bezier.solve_shapes(shape_problem)
