@@ -236,7 +236,7 @@ def solve(direct, problem):
 
     def record(view, sol):
         # Label the stage by what it reached (a free shift is reported at its optimum).
-        label = "rendezvous" if view is problem else _stage_label(view, sol)
+        label = problem.arrival_boundary.kind if view is problem else _stage_label(view, sol)
         if view.arrival_boundary.variables:
             label += " (phase free)"
         stages.append({"stage": label,

@@ -324,18 +324,24 @@ class Direct:
         if (point is not None and point.get("segments") == n_seg and point.get("degree") == self.degree
                 and point.get("free_departure") == (problem.depart_offset_bounds is not None)
                 and point.get("lifted_controls") == uses_lifted_controls(problem, self.lifted)
-                and _layout(point.get("boundary_layout")) == _layout(boundary_layout(problem))):
-            sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm)
+                and (_layout(point.get("boundary_layout"), point.get("free_departure"))
+                     == _layout(boundary_layout(problem)))):
+            sol = self.solve_from_point(problem, point, max_iter=max_iter, extra_options=warm,
+                                        values=_carried_values(previous, problem))
             sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution (exact point)"})
             return sol
         x_guess, u_guess, c_guess = _guess_from_solution(previous, self.segments, self.degree)
         sol = self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
-                                    extra_options=warm, values=previous.info.get("boundaries"))
+                                    extra_options=warm, values=_carried_values(previous, problem))
         sol.info.update({"revs": previous.info.get("revs"), "warm_start": "solution"})
         return sol
 
-    def solve_from_point(self, problem, point: dict, max_iter=None, extra_options=None) -> Solution:
-        """Solve from an NLP point (``Solution.nlp_point``) of the same structure."""
+    def solve_from_point(self, problem, point: dict, max_iter=None, extra_options=None,
+                         values=None) -> Solution:
+        """Solve from an NLP point (``Solution.nlp_point``) of the same structure. ``values``:
+        the point's solved boundary values (``info["boundaries"]``), which start the
+        boundaries' variables as this problem counts them (a stage's arrival shift is counted
+        from its own ``shift_tu``); without them the point's own variables are taken as they are."""
         n_pts = point["segments"] * (self.degree + 1) + 1
         x = np.asarray(point["x"], dtype=float)
         states = x[: NX * n_pts].reshape((n_pts, NX))
@@ -346,7 +352,7 @@ class Direct:
                                      multipliers=(point["lam_x"], point["lam_g"]), nlp_controls=True,
                                      departure_shift=((point["departure_et"] - problem.et0) / TU_S
                                                       if point["free_departure"] else 0.0),
-                                     boundary_guess=x[n_own:])
+                                     boundary_guess=None if values else x[n_own:], values=values)
 
     def solve_from_guess(self, problem, x_guess, u_guess, c_guess, max_iter=None,
                          extra_options=None, verify=True, multipliers=None,
@@ -539,14 +545,34 @@ def _ends(problem):
 
 
 def boundary_layout(problem) -> tuple:
-    """The sizes of the boundaries' variable blocks (a warm start's point must match them)."""
-    return tuple((end.side, end.variables) for end in _ends(problem))
+    """The sizes of the boundaries' variable and constraint blocks, and of the path limit's
+    rows (a warm start's exact point, multipliers included, must match them)."""
+    ends = tuple((end.side, end.variables, len(end.constraint_bounds()[0])) for end in _ends(problem))
+    return ends + ((("path", 0, 1),) if problem.path_limits.active else ())
 
 
-def _layout(layout) -> tuple:
-    """A layout as read back from JSON (lists) or absent (a point written before boundaries had
-    variables): its non-empty blocks, comparable."""
-    return tuple((str(side), int(n)) for side, n in (layout or ()) if int(n))
+def _carried_values(previous: Solution, problem) -> dict | None:
+    """The boundary values of ``previous`` that mean the same in ``problem``: its departure
+    excess, and its arrival shift when both arrive at the same source (a continuation stage on
+    a circular orbit says nothing about where on the target's orbit to arrive). None: the
+    point's own variables are kept (as before boundaries had values: Earth -> Jupiter's
+    circle-to-orbit restart then takes the iterations it always took)."""
+    values = dict(previous.info.get("boundaries") or {})
+    if not values:
+        return None
+    from ..boundaries import source_key
+
+    if source_key(previous.problem.arrival_boundary.source) != source_key(problem.arrival_boundary.source):
+        return None
+    return values
+
+
+def _layout(layout, free_departure: bool = False) -> tuple:
+    """A layout as read back from JSON (lists) or absent (a point written before boundaries
+    had their own blocks: a zero-excess departure, a rendezvous arrival), comparable."""
+    if not layout:
+        return (("departure", 0, 6),) * bool(free_departure) + (("arrival", 0, 6),)
+    return tuple((str(side), int(n), int(rows)) for side, n, rows in layout)
 
 
 def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True,
