@@ -85,7 +85,8 @@ def test_an_orbit_arrival_frees_the_phase_and_keeps_the_target_epoch_inside_the_
 def test_path_limits_bound_the_distance_at_every_point_and_check_it_with_the_position_tolerance():
     limits = PathLimits(r_min_au=0.8, r_max_au=2.0)
     lo, hi = limits.constraint_bounds(5)
-    assert np.allclose(lo, 0.64) and np.allclose(hi, 4.0)
+    margin = 1000.0 / AU_KM  # boundaries.PATH_MARGIN_KM inside the limits
+    assert np.allclose(lo, (0.8 + margin) ** 2, rtol=1e-12) and np.allclose(hi, (2.0 - margin) ** 2, rtol=1e-12)
     assert limits.check([0.8 - 50.0 / AU_KM, 1.9])["path_ok"]
     assert not limits.check([0.8 - 500.0 / AU_KM, 1.9])["path_ok"]
     assert not limits.check([0.9, 2.01])["path_ok"]

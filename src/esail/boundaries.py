@@ -48,6 +48,13 @@ tolerance, and the re-integrated arrival velocity differs from the solver's by t
 verification's own velocity tolerance (0.01 m/s); 1 m/s is far below any launcher's or entry
 probe's margin."""
 
+PATH_MARGIN_KM = 1000.0
+"""The transcription keeps a limited distance this far inside the limit, so that the
+re-integrated path, which bulges between the transcription's points where it rides the limit,
+stays within the verification's PATH_TOLERANCE_KM. Earth -> Mars 2029-02-01 with r_max 1.45 AU
+(1118.78 d, 161 segments): the path passed the limit by 155 km between points with no margin.
+1000 km is 7e-6 AU."""
+
 PATH_TOLERANCE_KM = 100.0
 """Slack of a verified distance limit (km): the position tolerance of the verification."""
 
@@ -505,8 +512,10 @@ class PathLimits:
         return [ca.sum1(positions**2).T]
 
     def constraint_bounds(self, n: int):
-        lo = (self.r_min_au or 0.0) ** 2
-        hi = self.r_max_au**2 if self.r_max_au is not None else math.inf
+        """Bounds on |r|^2, PATH_MARGIN_KM inside the limits."""
+        margin = PATH_MARGIN_KM / AU_KM
+        lo = (self.r_min_au + margin) ** 2 if self.r_min_au is not None else 0.0
+        hi = (self.r_max_au - margin) ** 2 if self.r_max_au is not None else math.inf
         return np.full(n, lo), np.full(n, hi)
 
     def check(self, radii_au) -> dict:

@@ -103,6 +103,15 @@ class _Leg:
         view.stage = stage
         return view
 
+    def without_path_limits(self):
+        """This problem without its distance limits (the start of :mod:`esail.methods.limits`)."""
+        from .boundaries import PathLimits
+
+        view = copy.copy(self)
+        view.path_limits = PathLimits()
+        view.stage = f"{self.label()}, without the distance limits"
+        return view
+
     def _reach_span(self):
         """The epochs (TDB s) at which the arrival's ephemeris may be read."""
         lo, hi = self._span()
@@ -301,6 +310,7 @@ class Rendezvous(_Leg):
                     f"{math.floor(room_days)} days or an earlier departure."
                 )
             self.max_days_used = float(self.max_days)
+        check_path_limits(self)
         if self.window_et is None:  # (a free departure moves h0 too; not bounded here)
             check_reachable(self)
 
@@ -445,6 +455,7 @@ class PointToPoint(_Leg):
                 "m/s, the verification tolerances): the minimum-time transfer is no transfer (tf = 0). "
                 "Give distinct departure and arrival states, or a fixed tf_days for a return to the "
                 "same state.")
+        check_path_limits(self)
         check_reachable(self)
 
     @property
@@ -520,6 +531,42 @@ def _same_state(r0, v0, rf, vf) -> bool:
 
     return (np.linalg.norm(np.subtract(rf, r0)) * AU_KM <= POSITION_TOLERANCE_KM
             and np.linalg.norm(np.subtract(vf, v0)) * VU_KM_S * 1e3 <= VELOCITY_TOLERANCE_M_S)
+
+
+def check_path_limits(problem) -> None:
+    """Refuse, before any solve, distance limits that the departure or every possible arrival
+    violates: the trajectory starts on the departure's position and ends on the target's, so
+    no trajectory keeps limits that exclude either (Venus with r_min 0.75 AU: its orbit lies
+    between 0.718 and 0.728 AU)."""
+    limits = problem.path_limits
+    if not limits.active:
+        return
+    lo = limits.r_min_au if limits.r_min_au is not None else 0.0
+    hi = limits.r_max_au if limits.r_max_au is not None else math.inf
+    slack = 100.0 / 149_597_870.7  # the verification's position tolerance (100 km), in AU
+    what = (f"r_min_au (--r-min-au) = {limits.r_min_au}" if limits.r_max_au is None else
+            f"r_max_au (--r-max-au) = {limits.r_max_au}" if limits.r_min_au is None else
+            f"r_min_au, r_max_au = {limits.r_min_au}, {limits.r_max_au}")
+    d_lo, d_hi = problem.departure_span()
+    ets = np.linspace(d_lo, d_hi, 50) if d_hi > d_lo else np.array([d_lo])
+    r_dep = np.linalg.norm(np.reshape(problem.departure_boundary.source.state(ets)[0], (-1, 3)), axis=1)
+    if not np.any((r_dep >= lo - slack) & (r_dep <= hi + slack)):
+        raise InputError(f"{what}: the departure lies at {r_dep.min():.4f} AU from the Sun"
+                         + (f" (to {r_dep.max():.4f} AU over the departure window)" if r_dep.size > 1 else "")
+                         + ", outside the limits; every trajectory starts there. Widen the limits.")
+    arrival = problem.arrival_boundary
+    t_lo, t_hi = problem.tf_bounds
+    if problem.tf_fixed is not None:
+        t_lo = t_hi = problem.tf_fixed
+    s_lo, s_hi = arrival.epoch_reach_tu
+    source = arrival.source
+    start, end = source.span
+    ets = np.clip(d_lo + np.linspace(t_lo + s_lo, t_hi + s_hi, 800) * TU_S, start, end)
+    r_arr = np.linalg.norm(np.reshape(source.state(ets)[0], (-1, 3)), axis=1)
+    if not np.any((r_arr >= lo - slack) & (r_arr <= hi + slack)):
+        raise InputError(f"{what}: the arrival's target lies between {r_arr.min():.4f} and "
+                         f"{r_arr.max():.4f} AU from the Sun at every arrival the flight-time bound "
+                         "allows, outside the limits; every trajectory ends there. Widen the limits.")
 
 
 REACH_SAMPLES = 200

@@ -129,6 +129,10 @@ class Direct:
             return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
+        from . import limits
+
+        if limits.applies(problem):
+            return limits.solve(self, self, problem)
         if self.revs is None and self.segments is None:
             from . import continuation  # thrust-dominated far targets (docs/direct.md)
 
@@ -180,6 +184,7 @@ class Direct:
         shortest first and dropped once they cannot beat the best verified flight.
         """
         best = None
+        outcomes = list(sols)
         for sol in sorted((s for s in sols if s.converged), key=lambda s: s.cost):
             if best is not None and sol.cost >= best.cost:
                 break
@@ -188,10 +193,13 @@ class Direct:
             if not sol.verified and self.segments is None and not budget.current().expired():
                 sol = self.refine(problem, sol)
                 tried.append(_summary(sol, revs=sol.info.get("revs"), refined=True))
+                outcomes.append(sol)
             if sol.verified and (best is None or sol.cost < best.cost):
                 best = sol
         if best is None:
-            best = min(sols, key=lambda s: (0 if s.converged else 1, s.cost))
+            # None verified: the best of what was tried, refined meshes included (a refined
+            # mesh that still misses is closer than the coarse one it came from).
+            best = min(outcomes, key=lambda s: (0 if s.converged else 1, s.cost))
         if best.verification is None:
             best.verify()
         return best

@@ -124,7 +124,7 @@ def candidates(problem, ac: float, count: int = 3) -> list[Candidate]:
     # The estimate first, with the revolution counts either side of the natural sweep,
     # then a longer flight with its nearest count.
     for factor, neighbours in ((1.0, (0, 1)), (1.5, (0,)), (0.75, (0,))):
-        T = min(max(factor * t_app, lo), hi)
+        T = admissible_arrival(problem, min(max(factor * t_app, lo), hi))
         rf, vf = problem.arrival_state(T)
         ph = _phase(theta0, math.atan2(rf[1], rf[0]))
         natural = (_mean_rate(r0, v0, rf, vf) * T - ph) / TWO_PI
@@ -134,6 +134,28 @@ def candidates(problem, ac: float, count: int = 3) -> list[Candidate]:
             if not any(c.revs == k and abs(c.T - T) < 0.2 * t_app for c in found):
                 found.append(Candidate(float(T), ph + TWO_PI * k, int(k)))
     return found[:count]
+
+
+LIMIT_MARGIN = 0.01
+"""A guess's arrival is moved to where the target lies this fraction inside a distance limit."""
+
+
+def admissible_arrival(problem, T: float) -> float:
+    """The first flight time from ``T`` on (TU, within the bounds) at which the arrival's
+    target lies inside the problem's distance limits (``T`` itself without limits, or where
+    none does). Earth -> Mars 2029-02-01 with r_max 1.45 AU: the natural 509 d guess arrives
+    where Mars is at 1.55 AU, and the direct method spent 2000 iterations (186 s) on it."""
+    limits = getattr(problem, "path_limits", None)
+    if limits is None or not limits.active:
+        return T
+    lo_r = (limits.r_min_au or 0.0) * (1.0 + LIMIT_MARGIN)
+    hi_r = (limits.r_max_au or math.inf) * (1.0 - LIMIT_MARGIN)
+    t = np.linspace(T, problem.tf_bounds[1], 400)
+    rf, _ = problem.arrival_state(t)
+    r = np.linalg.norm(np.reshape(rf, (-1, 3)), axis=1)
+    r = np.broadcast_to(r, t.shape)
+    inside = np.flatnonzero((r >= lo_r) & (r <= hi_r))
+    return float(t[inside[0]]) if inside.size else T
 
 
 def _mean_rate(r0, v0, rf, vf) -> float:

@@ -127,8 +127,15 @@ class Hybrid:
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
+        from . import limits
         from .bezier import unsupported
 
+        if limits.applies(problem):
+            # From this method's answer without the limits (methods/limits.py).
+            sol = limits.solve(self, self._cold_direct(), problem)
+            sol.method = self.to_dict()
+            sol.info["wall_time_s"] = time.perf_counter() - t0
+            return sol
         reason = unsupported(problem)
         if reason is not None:
             # No shape can represent it: the direct method's own path, saying why.
