@@ -24,6 +24,13 @@ from ..units import ACC_MM_S2, TU_DAYS, TU_S, VU_KM_S
 
 ORBIT_SAMPLES = 361
 MAX_ORBIT_PERIOD_TU = 1000.0  # ~160 years: longer (or unbound) orbits are drawn over the flight only
+VINF_DRAWN_MIN_KM_S = 1e-3
+"""Excess speeds below 1 m/s are drawn as none: a rendezvous ends with ~1e-9 km/s (the solver's
+residual) and the verification's velocity tolerance is 1 mm/s; no arrow could show either."""
+ARROW_FRACTION = 0.2
+"""The longer excess arrow is this fraction of the view's span (the other to the same scale):
+on Earth -> Mars (3.3 AU wide) a fifth reads at a glance without hiding the orbits; the legend
+gives the speed, so the arrows need no absolute scale."""
 
 
 @dataclass
@@ -59,6 +66,13 @@ class PlotData:
     guess_r_au: np.ndarray | None
     verification: dict | None
     summary: dict
+    # The boundaries (absent from solutions written before they existed: the defaults then).
+    arrival_kind: str = "rendezvous"     # "rendezvous", "flyby" or "orbit"
+    departure_vinf_km_s: np.ndarray | None = None   # (3,) ECLIPJ2000; None: zero excess
+    arrival_vinf_km_s: np.ndarray | None = None     # (3,) relative to the target; None: matched
+    arrival_shift_days: float | None = None  # orbit: the target reaches the arrival point this much later
+    r_min_au: float | None = None        # the path limits (None: not set)
+    r_max_au: float | None = None
 
     # ------------------------------------------------------------- derived columns
     @property
@@ -91,6 +105,46 @@ class PlotData:
     @property
     def accel_mm_s2(self) -> np.ndarray:
         return np.linalg.norm(self.a_rtn_mm_s2, axis=1)
+
+    @property
+    def arrival_text(self) -> str:
+        """What the arrival marker is called: the target at arrival, at the flyby, or the point
+        of its orbit reached (with how far the target is from it)."""
+        name = self.target_name
+        if self.arrival_kind == "flyby":
+            return f"{name} at the flyby"
+        if self.arrival_kind == "orbit":
+            shift = self.arrival_shift_days
+            if shift is None or abs(shift) < 0.05:
+                return f"{name}'s orbit reached"
+            return f"{name}'s orbit reached ({name} {abs(shift):.1f} d {'behind' if shift > 0 else 'ahead'})"
+        return f"{name} at arrival"
+
+    def vinf_arrows(self, span_au: float = 1.0) -> list[dict]:
+        """The excess velocities to draw, each a dict: ``end`` ("departure"/"arrival"),
+        ``origin_au`` (3,) (the spacecraft's first or last sample), ``vinf_km_s`` (3,),
+        ``speed_km_s``, ``label`` (with the speed) and ``vector_au`` (3,): the arrow, the
+        longer one ``ARROW_FRACTION`` of ``span_au`` long."""
+        out = []
+        for end, vec, origin in (("departure", self.departure_vinf_km_s, self.r_au[0]),
+                                 ("arrival", self.arrival_vinf_km_s, self.r_au[-1])):
+            if vec is None:
+                continue
+            speed = float(np.linalg.norm(vec))
+            what = "flyby" if end == "arrival" and self.arrival_kind == "flyby" else end
+            out.append({"end": end, "origin_au": np.asarray(origin, dtype=float),
+                        "vinf_km_s": np.asarray(vec, dtype=float), "speed_km_s": speed,
+                        "label": f"{what} v-infinity {speed:.2f} km/s"})
+        if out:
+            scale = ARROW_FRACTION * span_au / max(a["speed_km_s"] for a in out)  # AU per km/s
+            for a in out:
+                a["vector_au"] = a["vinf_km_s"] * scale
+        return out
+
+    def limits(self) -> list[tuple[str, float]]:
+        """The distance limits set, as (name, AU): ("r_min", ...), ("r_max", ...)."""
+        return [(name, value) for name, value in (("r_min", self.r_min_au), ("r_max", self.r_max_au))
+                if value is not None]
 
 
 def from_solution(solution, per_segment: int = 24) -> PlotData:
@@ -139,7 +193,8 @@ def from_solution(solution, per_segment: int = 24) -> PlotData:
         method_text += f", {info['segments']} segments"
     if info.get("revs") is not None:
         method_text += f", {info['revs']} revs"
-    summary = _summary(solution, method_text)
+    ends = _ends(solution)
+    summary = _summary(solution, method_text, ends)
     return PlotData(
         title=problem.label(),
         sail=sail,
@@ -170,7 +225,46 @@ def from_solution(solution, per_segment: int = 24) -> PlotData:
         guess_r_au=guess_r,
         verification=solution.verification,
         summary=summary,
+        **ends,
     )
+
+
+def _vector(values: dict, key: str) -> np.ndarray | None:
+    """``values[key]`` as a (3,) array, None when absent, malformed or below
+    ``VINF_DRAWN_MIN_KM_S``."""
+    vec = values.get(key)
+    try:
+        vec = np.asarray(vec, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        return None
+    if not np.all(np.isfinite(vec)) or float(np.linalg.norm(vec)) < VINF_DRAWN_MIN_KM_S:
+        return None
+    return vec
+
+
+def _ends(solution) -> dict:
+    """The boundary fields of PlotData: the arrival kind, the solved excess vectors
+    (``info["boundaries"]``), the orbit arrival's phase and the path limits. A solution saved
+    before boundaries existed, or a problem without them, gets the defaults (a zero-excess
+    rendezvous, no limits)."""
+    problem = solution.problem
+    arrival = getattr(problem, "arrival_boundary", None)
+    kind = getattr(arrival, "kind", "rendezvous")
+    values = (solution.info or {}).get("boundaries") or {}
+    dep = values.get("departure") or {}
+    arr = values.get("arrival") or {}
+    shift = arr.get("shift_days")
+    limits = getattr(problem, "path_limits", None)
+    return {
+        "arrival_kind": kind,
+        "departure_vinf_km_s": _vector(dep, "vinf_km_s"),
+        # A rendezvous or an orbit arrival matches the target's velocity: its "excess" is the
+        # solver's residual, never a vector to draw.
+        "arrival_vinf_km_s": _vector(arr, "vinf_km_s") if kind == "flyby" else None,
+        "arrival_shift_days": float(shift) if shift is not None else None,
+        "r_min_au": getattr(limits, "r_min_au", None),
+        "r_max_au": getattr(limits, "r_max_au", None),
+    }
 
 
 def _period_tu(r, v) -> float | None:
@@ -227,7 +321,52 @@ def _bodies(problem, solution, t_tu):
             None, None, "departure state", "arrival state")
 
 
-def _summary(solution, method_text: str) -> dict:
+def _vec_text(vec) -> str:
+    return "(" + ", ".join(f"{c:.3f}" for c in vec) + ") km/s ECLIPJ2000"
+
+
+def _boundary_rows(solution, ends: dict) -> dict:
+    """Summary rows for the boundaries: the departure excess, the arrival kind and excess,
+    the distance limits. Nothing for a zero-excess rendezvous without limits (as before)."""
+    rows = {}
+    values = (solution.info or {}).get("boundaries") or {}
+    dep = values.get("departure") or {}
+    boundary = getattr(solution.problem, "departure_boundary", None)
+    vec = ends["departure_vinf_km_s"]
+    if vec is not None or getattr(boundary, "kind", "zero-excess") != "zero-excess":
+        speed = float(np.linalg.norm(vec)) if vec is not None else 0.0
+        text = f"{speed:.3f} km/s (C3 {speed ** 2:.3f} km^2/s^2)"
+        if getattr(boundary, "kind", None) == "vinf-bounded":
+            text += f", at most {boundary.vinf_max_km_s:g} km/s, direction free"
+        elif getattr(boundary, "kind", None) == "vinf-vector":
+            text += ", given vector"
+        if vec is not None:
+            text += ", " + _vec_text(vec)
+        rows["departure v-infinity"] = text
+    kind = ends["arrival_kind"]
+    if kind == "flyby":
+        arrival = solution.problem.arrival_boundary
+        rows["arrival"] = "flyby (position matched, velocity free)" + (
+            ", arrival speed maximised" if arrival.objective_kind == "max-vinf" else "")
+        vec = ends["arrival_vinf_km_s"]
+        if vec is not None:
+            rows["arrival v-infinity"] = f"{float(np.linalg.norm(vec)):.3f} km/s, {_vec_text(vec)}"
+        bounds = [f"{label} {b:g} km/s" for label, b in (("at least", arrival.vinf_min_km_s),
+                                                          ("at most", arrival.vinf_max_km_s)) if b is not None]
+        if bounds:
+            rows["arrival v-infinity bounds"] = ", ".join(bounds)
+    elif kind == "orbit":
+        shift = ends["arrival_shift_days"]
+        rows["arrival"] = "orbit (the target's osculating orbit, phase free)" + (
+            f"; the target passes the arrival point {shift:+.2f} days later" if shift is not None else "")
+    limits = [f"{label} {value:g} AU" for label, value in (("r >=", ends["r_min_au"]), ("r <=", ends["r_max_au"]))
+              if value is not None]
+    if limits:
+        rows["distance limits"] = ", ".join(limits)
+    return rows
+
+
+def _summary(solution, method_text: str, ends: dict) -> dict:
     """The rows of the report's summary table (label -> text)."""
     v = solution.verification or {}
     rows = {
@@ -239,15 +378,15 @@ def _summary(solution, method_text: str) -> dict:
         "method": method_text,
         "solver": f"{solution.solver_status}, {solution.iterations} iterations",
         "solve time": f"{solution.solve_time_s:.2f} s (build {solution.build_time_s:.2f} s)",
+        **_boundary_rows(solution, ends),
     }
     if v:
         tol = v.get("tolerances", {})
         rows["position miss"] = f"{v['position_miss_km']:.3f} km (tolerance {tol.get('position_km', float('nan')):g} km)"
         if v.get("velocity_miss_m_s") is not None:  # (a flyby's arrival velocity is free)
             rows["velocity miss"] = f"{v['velocity_miss_m_s']:.5f} m/s (tolerance {tol.get('velocity_m_s', float('nan')):g} m/s)"
-        for key, label in (("arrival_vinf_km_s", "arrival v-infinity"), ("departure_vinf_km_s", "departure v-infinity")):
-            if v.get(key) is not None:
-                rows[label] = f"{v[key]:.4f} km/s"
+        if v.get("arrival_vinf_km_s") is not None and "arrival v-infinity" in rows:
+            rows["arrival v-infinity, re-integrated"] = f"{v['arrival_vinf_km_s']:.4f} km/s"
         if v.get("min_r_au") is not None:
             rows["distance from the Sun"] = f"{v['min_r_au']:.4f} to {v['max_r_au']:.4f} AU"
         rows["max segment defect"] = f"{v['max_segment_defect_km']:.3f} km"

@@ -24,6 +24,11 @@ SUN = "#f2b705"
 DEPARTURE = "#1f77b4"
 TARGET = "#c0392b"
 GUESS = "#7f7f7f"
+VINF = {"departure": "#2ca02c", "arrival": "#8e44ad"}
+LIMITS = {"r_min": ("#008b8b", (0, (6, 3))), "r_max": ("#34495e", (0, (2, 2)))}
+LIMIT_VIEW = 1.25
+"""A distance limit's circle is drawn when it lies within this factor of the farthest plotted
+point (the view grows that much at most); a larger one is named in the legend only."""
 SOLUTION_FIGURES = ("trajectory_3d", "top_view", "controls", "states", "thrust", "force_bubble")
 
 
@@ -82,6 +87,33 @@ def _title(fig, d: PlotData, what: str):
 
 
 # ------------------------------------------------------------------ trajectory
+def _circle(radius: float, samples: int = 361) -> np.ndarray:
+    """A circle of ``radius`` AU about the Sun in the ecliptic plane, (samples, 3)."""
+    phi = np.linspace(0.0, 2.0 * np.pi, samples)
+    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros(samples)])
+
+
+def _limit_circles(d: PlotData, points) -> list[tuple[str, dict, np.ndarray | None]]:
+    """(label, line style, circle or None when beyond the view) for each distance limit set;
+    ``points``: what the view shows otherwise, (n, 2 or 3) AU."""
+    reach = float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))
+    out = []
+    for name, radius in d.limits():
+        color, dash = LIMITS[name]
+        inside = radius <= LIMIT_VIEW * reach
+        label = f"{name} = {radius:g} AU" + ("" if inside else " (beyond the view)")
+        out.append((label, {"color": color, "ls": dash, "lw": 1.1}, _circle(radius) if inside else None))
+    return out
+
+
+def _arrival_marks(d: PlotData):
+    """(position, label, marker) of the target: at arrival (or at the flyby), and for an
+    orbit arrival also the point of its orbit the transfer reached."""
+    if d.arrival_kind == "orbit":
+        return [(d.target_body_au, f"{d.target_name} at arrival", "D"), (d.r_au[-1], d.arrival_text, "s")]
+    return [(d.target_body_au, d.arrival_text, "D")]
+
+
 def trajectory_3d(source, *, figsize=FIGSIZE):
     """3-D transfer with the Sun, both orbits (one period each), the bodies at departure and
     arrival, and the transfer coloured by throttle (grey = coasting). Axes in AU."""
@@ -100,9 +132,17 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
     ax.scatter([0], [0], [0], s=120, color=SUN, edgecolor="#b07d00", label="Sun", depthshade=False)
     ax.scatter(*d.departure_body_au, s=40, color=DEPARTURE, label=f"{d.departure_name} at departure",
                depthshade=False)
-    ax.scatter(*d.target_body_au, s=40, color=TARGET, marker="D",
-               label=f"{d.target_name} at arrival", depthshade=False)
+    for pos, label, marker in _arrival_marks(d):
+        ax.scatter(*pos, s=40, color=TARGET, marker=marker, label=label, depthshade=False)
     allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
+    for label, style, circle in _limit_circles(d, allp):
+        ax.plot(*(circle.T if circle is not None else ([], [], [])), label=label, **style)
+        if circle is not None:
+            allp = np.vstack([allp, circle])
+    for a in d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0)))):
+        ax.quiver(*a["origin_au"], *a["vector_au"], color=VINF[a["end"]], lw=1.8,
+                  arrow_length_ratio=0.25, label=a["label"])
+        allp = np.vstack([allp, a["origin_au"] + a["vector_au"]])
     half = 0.55 * np.max(np.ptp(allp[:, :2], axis=0))
     cx, cy = 0.5 * (allp[:, 0].max() + allp[:, 0].min()), 0.5 * (allp[:, 1].max() + allp[:, 1].min())
     ax.set_xlim(cx - half, cx + half)
@@ -144,8 +184,12 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.plot(0, 0, marker="o", ms=11, color=SUN, mec="#b07d00", ls="none", label="Sun")
     ax.plot(*d.departure_body_au[:2], marker="o", ms=6, color=DEPARTURE, ls="none",
             label=f"{d.departure_name} at departure")
-    ax.plot(*d.target_body_au[:2], marker="D", ms=6, color=TARGET, ls="none",
-            label=f"{d.target_name} at arrival")
+    for pos, label, marker in _arrival_marks(d):
+        ax.plot(*pos[:2], marker=marker, ms=6, color=TARGET, ls="none", label=label)
+    shown = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
+    for label, style, circle in _limit_circles(d, shown):
+        ax.plot(*(circle[:, :2].T if circle is not None else ([], [])), label=label, **style)
+    _arrows_2d(ax, d, float(np.max(np.ptp(shown[:, :2], axis=0))))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [AU]")
     ax.set_ylabel("y [AU]")
@@ -155,6 +199,19 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7, frameon=False)
     _title(fig, d, "Top view (ecliptic plane)")
     return fig
+
+
+def _arrows_2d(ax, d: PlotData, span_au: float):
+    """The excess velocities as arrows in the (x, y) plane, each with a legend entry."""
+    for a in d.vinf_arrows(span_au):
+        start = a["origin_au"][:2]
+        tip = start + a["vector_au"][:2]
+        color = VINF[a["end"]]
+        ax.annotate("", xy=tip, xytext=start, zorder=4,
+                    arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.8, "mutation_scale": 14,
+                                "shrinkA": 0, "shrinkB": 0})
+        ax.plot([], [], color=color, lw=1.8, label=a["label"])  # (an annotation has no legend entry)
+        ax.update_datalim([start, tip])  # (nor does it autoscale)
 
 
 # ------------------------------------------------------------------ histories
@@ -201,6 +258,9 @@ def states(source, *, figsize=FIGSIZE):
     if d.departure_r_au is not None:
         axs[0].plot(d.t_days, d.departure_r_au, color=DEPARTURE, ls="--", lw=0.9, label=d.departure_name)
         axs[0].plot(d.t_days, d.target_r_au, color=TARGET, ls="--", lw=0.9, label=d.target_name)
+    for name, radius in d.limits():
+        color, dash = LIMITS[name]
+        axs[0].axhline(radius, color=color, ls=dash, lw=1.1, label=f"{name} {radius:g} AU")
     axs[0].set_ylabel("r [AU]")
     axs[0].legend(fontsize=7, loc="best")
     axs[1].plot(d.t_days, d.latitude_deg, color="#6a4c93")

@@ -17,6 +17,9 @@ from .data import PlotData, bubble_outline, from_solution, used_accelerations
 
 THROTTLE_SCALE = [[0.0, "#b8b8b8"], [0.5, "#f4a261"], [1.0, "#c1121f"]]
 CONFIG = {"displaylogo": False, "responsive": True}
+VINF = {"departure": "#2ca02c", "arrival": "#8e44ad"}
+LIMITS = {"r_min": ("#008b8b", "dash"), "r_max": ("#34495e", "dot")}
+CONE_FRACTION = 0.3  # the 3-D arrowheads' length, of their arrow's
 
 _CSS = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1.5rem auto;
@@ -45,6 +48,32 @@ def _layout(fig, title: str, height: int):
     return fig
 
 
+def _circles(d: PlotData, points):
+    """(name, (samples, 3) circle or None when beyond the view, colour, dash) per distance
+    limit, by the PNG figures' rule (:data:`esail.plots.figures.LIMIT_VIEW`)."""
+    from .figures import LIMIT_VIEW, _circle
+
+    reach = float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))
+    out = []
+    for name, radius in d.limits():
+        color, dash = LIMITS[name]
+        inside = radius <= LIMIT_VIEW * reach
+        out.append((f"{name} = {radius:g} AU" + ("" if inside else " (beyond the view)"),
+                    _circle(radius) if inside else None, color, dash))
+    return out
+
+
+def _arrival_marks(d: PlotData):
+    from .figures import _arrival_marks as marks
+
+    return [(pos, label, "diamond" if marker == "D" else "square") for pos, label, marker in marks(d)]
+
+
+def _hover_vinf(a) -> str:
+    x, y, z = a["vinf_km_s"]
+    return (f"{a['label']}<br>({x:.3f}, {y:.3f}, {z:.3f}) km/s ECLIPJ2000<extra></extra>")
+
+
 def trajectory_figure(d: PlotData):
     """Interactive 3-D transfer: Sun, orbits, bodies, transfer coloured by throttle (AU)."""
     go = _go()
@@ -66,11 +95,32 @@ def trajectory_figure(d: PlotData):
                       "<br>r = %{customdata[2]:.3f} AU<extra></extra>"))
     fig.add_trace(go.Scatter3d(x=[0], y=[0], z=[0], mode="markers", name="Sun",
                                marker={"size": 8, "color": "#f2b705"}))
-    for pos, name, color, symbol in ((d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle"),
-                                     (d.target_body_au, f"{d.target_name} at arrival", "#c0392b", "diamond")):
+    marks = [(d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle")]
+    marks += [(pos, label, "#c0392b", symbol) for pos, label, symbol in _arrival_marks(d)]
+    for pos, name, color, symbol in marks:
         fig.add_trace(go.Scatter3d(x=[pos[0]], y=[pos[1]], z=[pos[2]], mode="markers", name=name,
                                    marker={"size": 5, "color": color, "symbol": symbol}))
     allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au])
+    for name, circle, color, dash in _circles(d, allp):
+        if circle is None:
+            continue
+        fig.add_trace(go.Scatter3d(x=circle[:, 0], y=circle[:, 1], z=circle[:, 2], mode="lines", name=name,
+                                   line={"color": color, "width": 3, "dash": dash}, hoverinfo="name"))
+        allp = np.vstack([allp, circle])
+    for a in d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0)))):
+        start, vec, color = a["origin_au"], a["vector_au"], VINF[a["end"]]
+        tip = start + vec
+        base = tip - CONE_FRACTION * vec
+        # The shaft as a line (it carries the legend entry), the head as a cone on its end.
+        fig.add_trace(go.Scatter3d(x=[start[0], base[0]], y=[start[1], base[1]], z=[start[2], base[2]],
+                                   mode="lines", name=a["label"], line={"color": color, "width": 6},
+                                   hovertemplate=_hover_vinf(a)))
+        unit = vec / float(np.linalg.norm(vec))
+        fig.add_trace(go.Cone(x=[base[0]], y=[base[1]], z=[base[2]], u=[unit[0]], v=[unit[1]], w=[unit[2]],
+                              anchor="tail", sizemode="absolute", sizeref=CONE_FRACTION * float(np.linalg.norm(vec)),
+                              colorscale=[[0, color], [1, color]], showscale=False, name=a["label"],
+                              showlegend=False, hovertemplate=_hover_vinf(a)))
+        allp = np.vstack([allp, tip])
     half = 0.55 * float(np.max(np.ptp(allp[:, :2], axis=0)))
     zr = max(float(np.max(np.abs(allp[:, 2]))) * 1.2, 0.05 * half)
     fig.update_layout(scene={
@@ -78,7 +128,11 @@ def trajectory_figure(d: PlotData):
         "zaxis": {"title": {"text": "z [AU]"}, "range": [-zr, zr]},
         "aspectmode": "manual", "aspectratio": {"x": 1, "y": 1, "z": 0.4},
         "camera": {"eye": {"x": 0.95, "y": -1.15, "z": 0.75}}})
-    return _layout(fig, "Transfer (heliocentric ECLIPJ2000), coloured by throttle", 620)
+    return _layout(fig, "Transfer (heliocentric ECLIPJ2000), coloured by throttle" + _kind_note(d), 620)
+
+
+def _kind_note(d: PlotData) -> str:
+    return {"flyby": ", flyby arrival", "orbit": ", arrival on the target's orbit"}.get(d.arrival_kind, "")
 
 
 def top_view_figure(d: PlotData):
@@ -101,9 +155,28 @@ def top_view_figure(d: PlotData):
         hovertemplate="t = %{customdata[0]:.1f} d<br>kappa = %{customdata[1]:.2f}<extra></extra>"))
     fig.add_trace(go.Scatter(x=[0], y=[0], mode="markers", name="Sun",
                              marker={"size": 14, "color": "#f2b705"}))
+    marks = [(d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle")]
+    marks += [(pos, label, "#c0392b", symbol) for pos, label, symbol in _arrival_marks(d)]
+    for pos, name, color, symbol in marks:
+        fig.add_trace(go.Scatter(x=[pos[0]], y=[pos[1]], mode="markers", name=name,
+                                 marker={"size": 9, "color": color, "symbol": symbol}))
+    shown = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
+    for name, circle, color, dash in _circles(d, shown):
+        fig.add_trace(go.Scatter(x=circle[:, 0] if circle is not None else [None],
+                                 y=circle[:, 1] if circle is not None else [None], mode="lines", name=name,
+                                 line={"color": color, "dash": dash, "width": 1.5}, hoverinfo="name"))
+    for a in d.vinf_arrows(float(np.max(np.ptp(shown[:, :2], axis=0)))):
+        start, color = a["origin_au"], VINF[a["end"]]
+        tip = start + a["vector_au"]
+        fig.add_trace(go.Scatter(x=[start[0], tip[0]], y=[start[1], tip[1]], mode="lines",
+                                 name=a["label"], line={"color": color, "width": 2.5},
+                                 hovertemplate=_hover_vinf(a)))
+        fig.add_annotation(x=tip[0], y=tip[1], ax=start[0], ay=start[1], xref="x", yref="y",
+                           axref="x", ayref="y", text="", showarrow=True, arrowhead=2,
+                           arrowsize=1.4, arrowwidth=2.5, arrowcolor=color)
     fig.update_xaxes(title_text="x [AU]")
     fig.update_yaxes(title_text="y [AU]", scaleanchor="x", scaleratio=1)
-    return _layout(fig, "Top view (ecliptic plane)", 620)
+    return _layout(fig, "Top view (ecliptic plane)" + _kind_note(d), 620)
 
 
 def _history(rows, title: str, d: PlotData, height: int):
@@ -134,6 +207,8 @@ def states_figure(d: PlotData):
     if d.departure_r_au is not None:
         r_rows += [(d.departure_name, d.departure_r_au, "#1f77b4", "dash"),
                    (d.target_name, d.target_r_au, "#c0392b", "dash")]
+    r_rows += [(f"{name} {radius:g} AU", np.full_like(d.t_days, radius), LIMITS[name][0], LIMITS[name][1])
+               for name, radius in d.limits()]
     return _history([
         ("r [AU]", r_rows),
         ("ecl. latitude [deg]", [("latitude", d.latitude_deg, "#6a4c93", "solid")]),
