@@ -173,8 +173,10 @@ def test_a_limit_beyond_the_view_is_named_not_drawn(tmp_path):
 
 
 def test_every_figure_draws_old_and_new_solutions(flyby, launched, old):
-    for d in (flyby, launched, old):
-        assert set(figures.solution_figures(d)) == set(figures.SOLUTION_FIGURES)
+    for d, arrows in ((flyby, 1), (launched, 1), (old, 0)):
+        drawn = figures.solution_figures(d)
+        assert set(drawn) == set(figures.SOLUTION_FIGURES)
+        assert len(drawn["top_view"].axes[0].texts) == arrows  # one annotation arrow per excess
 
 
 # ---------------------------------------------------------------------- the report

@@ -139,9 +139,8 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
         ax.plot(*(circle.T if circle is not None else ([], [], [])), label=label, **style)
         if circle is not None:
             allp = np.vstack([allp, circle])
-    for a in d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0)))):
-        ax.quiver(*a["origin_au"], *a["vector_au"], color=VINF[a["end"]], lw=1.8,
-                  arrow_length_ratio=0.25, label=a["label"])
+    arrows = d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0))))
+    for a in arrows:
         allp = np.vstack([allp, a["origin_au"] + a["vector_au"]])
     half = 0.55 * np.max(np.ptp(allp[:, :2], axis=0))
     cx, cy = 0.5 * (allp[:, 0].max() + allp[:, 0].min()), 0.5 * (allp[:, 1].max() + allp[:, 1].min())
@@ -151,6 +150,9 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
     ax.set_zlim(-zr, zr)
     stretch = half / zr
     ax.set_box_aspect((1.0, 1.0, 0.4))
+    for a in arrows:
+        _arrow_3d(ax, a["origin_au"], a["vector_au"], np.array([0.5 / half, 0.5 / half, 0.2 / zr]),
+                  VINF[a["end"]], a["label"])
     ax.set_xlabel("x [AU]")
     ax.set_ylabel("y [AU]")
     ax.set_zlabel("z [AU]" + (f" (x{0.4 * stretch:.0f} stretched)" if 0.4 * stretch > 1.5 else ""))
@@ -199,6 +201,28 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7, frameon=False)
     _title(fig, d, "Top view (ecliptic plane)")
     return fig
+
+
+def _arrow_3d(ax, start, vec, box, color, label):
+    """An arrow from ``start`` along ``vec`` (AU) with a filled head shaped in the axes' box
+    (``box``: box units per AU on each axis), not in data units: the z axis is stretched, and
+    matplotlib's 3-D quiver, which shapes its head in data units, draws it as a tall V."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    tip = start + vec
+    v = vec * box
+    length = float(np.linalg.norm(v))
+    u = v / length
+    elev, azim = np.radians(ax.elev), np.radians(ax.azim)
+    camera = np.array([np.cos(elev) * np.cos(azim), np.cos(elev) * np.sin(azim), np.sin(elev)])
+    side = np.cross(u, camera)  # the head faces the camera (a head in another plane can be edge-on)
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    head = 0.22 * length
+    wings = [tip - head * (u * np.cos(0.4) + sign * side * np.sin(0.4)) / box for sign in (1.0, -1.0)]
+    base = tip - 0.8 * head * u / box
+    ax.plot(*np.array([start, base]).T, color=color, lw=1.8, label=label)
+    ax.add_collection3d(Poly3DCollection([np.array([tip, wings[0], base, wings[1]])], facecolor=color,
+                                         edgecolor=color, lw=0.8))
 
 
 def _arrows_2d(ax, d: PlotData, span_au: float):
