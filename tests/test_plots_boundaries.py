@@ -159,7 +159,7 @@ def test_trajectory_3d_and_states_show_the_marks(launched, tmp_path):
     labels = set(_legend(fig))
     assert {"departure v-infinity 3.00 km/s", "r_min = 0.95 AU", "r_max = 1.7 AU"} <= labels
     assert _count(_png(fig, tmp_path / "3d.png"), figures.VINF["departure"]) > 20
-    assert {"r_min 0.95 AU", "r_max 1.7 AU"} <= set(_legend(figures.states(launched)))
+    assert {"r_min = 0.95 AU", "r_max = 1.7 AU"} <= set(_legend(figures.states(launched)))
 
 
 def test_a_limit_beyond_the_view_is_named_not_drawn(tmp_path):
@@ -192,7 +192,7 @@ def test_report_has_the_vectors_limits_and_rows(flyby, launched, old):
     assert {("scatter", arrow), ("scatter", "r_min = 0.95 AU"), ("scatter", "Mars at the flyby")} <= _traces(top)
     assert len(top.layout.annotations) == 1  # the arrowhead
     assert "flyby arrival" in top.layout.title.text
-    assert ("scatter", "r_max 1.7 AU") in _traces(report.states_figure(launched))
+    assert ("scatter", "r_max = 1.7 AU") in _traces(report.states_figure(launched))
     page = report.report_html(flyby)
     assert "<th>arrival v-infinity</th><td>8.136 km/s" in page
     assert '"type":"cone"' in page and 'flyby v-infinity 8.14 km\\u002fs' in page

@@ -27,6 +27,9 @@ MAX_ORBIT_PERIOD_TU = 1000.0  # ~160 years: longer (or unbound) orbits are drawn
 VINF_DRAWN_MIN_KM_S = 1e-3
 """Excess speeds below 1 m/s are drawn as none: a rendezvous ends with ~1e-9 km/s (the solver's
 residual) and the verification's velocity tolerance is 1 mm/s; no arrow could show either."""
+LIMIT_VIEW = 1.25
+"""A distance limit is drawn when it lies within this factor of what is plotted otherwise (the
+view grows that much at most); one farther out (or in) is named in the legend only."""
 ARROW_FRACTION = 0.2
 """The longer excess arrow is this fraction of the view's span (the other to the same scale):
 on Earth -> Mars (3.3 AU wide) a fifth reads at a glance without hiding the orbits; the legend
@@ -145,6 +148,25 @@ class PlotData:
         """The distance limits set, as (name, AU): ("r_min", ...), ("r_max", ...)."""
         return [(name, value) for name, value in (("r_min", self.r_min_au), ("r_max", self.r_max_au))
                 if value is not None]
+
+    def limit_marks(self, lo_au: float, hi_au: float) -> list[dict]:
+        """The distance limits to draw over a view of distances ``lo_au`` .. ``hi_au``: each a
+        dict of ``name``, ``radius_au``, ``shown`` (within ``LIMIT_VIEW`` of that range) and
+        ``label`` (saying "beyond the view" when not shown)."""
+        out = []
+        for name, radius in self.limits():
+            shown = lo_au / LIMIT_VIEW <= radius <= hi_au * LIMIT_VIEW
+            out.append({"name": name, "radius_au": radius, "shown": shown,
+                        "label": f"{name} = {radius:g} AU" + ("" if shown else " (beyond the view)")})
+        return out
+
+    def arrival_marks(self) -> list[tuple[np.ndarray, str, str]]:
+        """(position AU, label, "target" or "reached") of the arrival markers: the target at
+        arrival (at the flyby), and for an orbit arrival also the point of its orbit reached."""
+        if self.arrival_kind == "orbit":
+            return [(self.target_body_au, f"{self.target_name} at arrival", "target"),
+                    (self.r_au[-1], self.arrival_text, "reached")]
+        return [(self.target_body_au, self.arrival_text, "target")]
 
 
 def from_solution(solution, per_segment: int = 24) -> PlotData:
@@ -265,6 +287,12 @@ def _ends(solution) -> dict:
         "r_min_au": getattr(limits, "r_min_au", None),
         "r_max_au": getattr(limits, "r_max_au", None),
     }
+
+
+def circle_au(radius: float, samples: int = 361) -> np.ndarray:
+    """A circle of ``radius`` AU about the Sun in the ecliptic plane, (samples, 3)."""
+    phi = np.linspace(0.0, 2.0 * math.pi, samples)
+    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros(samples)])
 
 
 def _period_tu(r, v) -> float | None:

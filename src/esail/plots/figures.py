@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .data import PlotData, bubble_outline, from_solution, used_accelerations
+from .data import PlotData, bubble_outline, circle_au, from_solution, used_accelerations
 
 FIGSIZE = (7.0, 5.0)
 SUN = "#f2b705"
@@ -26,9 +26,7 @@ TARGET = "#c0392b"
 GUESS = "#7f7f7f"
 VINF = {"departure": "#2ca02c", "arrival": "#8e44ad"}
 LIMITS = {"r_min": ("#008b8b", (0, (6, 3))), "r_max": ("#34495e", (0, (2, 2)))}
-LIMIT_VIEW = 1.25
-"""A distance limit's circle is drawn when it lies within this factor of the farthest plotted
-point (the view grows that much at most); a larger one is named in the legend only."""
+ARRIVAL_MARKERS = {"target": "D", "reached": "s"}
 SOLUTION_FIGURES = ("trajectory_3d", "top_view", "controls", "states", "thrust", "force_bubble")
 
 
@@ -87,31 +85,16 @@ def _title(fig, d: PlotData, what: str):
 
 
 # ------------------------------------------------------------------ trajectory
-def _circle(radius: float, samples: int = 361) -> np.ndarray:
-    """A circle of ``radius`` AU about the Sun in the ecliptic plane, (samples, 3)."""
-    phi = np.linspace(0.0, 2.0 * np.pi, samples)
-    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros(samples)])
-
-
-def _limit_circles(d: PlotData, points) -> list[tuple[str, dict, np.ndarray | None]]:
-    """(label, line style, circle or None when beyond the view) for each distance limit set;
-    ``points``: what the view shows otherwise, (n, 2 or 3) AU."""
-    reach = float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))
-    out = []
-    for name, radius in d.limits():
-        color, dash = LIMITS[name]
-        inside = radius <= LIMIT_VIEW * reach
-        label = f"{name} = {radius:g} AU" + ("" if inside else " (beyond the view)")
-        out.append((label, {"color": color, "ls": dash, "lw": 1.1}, _circle(radius) if inside else None))
-    return out
-
-
-def _arrival_marks(d: PlotData):
-    """(position, label, marker) of the target: at arrival (or at the flyby), and for an
-    orbit arrival also the point of its orbit the transfer reached."""
-    if d.arrival_kind == "orbit":
-        return [(d.target_body_au, f"{d.target_name} at arrival", "D"), (d.r_au[-1], d.arrival_text, "s")]
-    return [(d.target_body_au, d.arrival_text, "D")]
+def _limit_circles(ax, d: PlotData, points, three_d: bool) -> np.ndarray:
+    """Dashed circles for the distance limits (a legend entry alone for one beyond the view);
+    ``points``: what the view shows otherwise, (n, 3) AU. Returns the circles' points."""
+    drawn = [np.zeros((0, 3))]
+    for m in d.limit_marks(0.0, float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))):
+        color, dash = LIMITS[m["name"]]
+        circle = circle_au(m["radius_au"]) if m["shown"] else np.zeros((0, 3))
+        ax.plot(*(circle.T if three_d else circle[:, :2].T), color=color, ls=dash, lw=1.1, label=m["label"])
+        drawn.append(circle)
+    return np.vstack(drawn)
 
 
 def trajectory_3d(source, *, figsize=FIGSIZE):
@@ -132,13 +115,10 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
     ax.scatter([0], [0], [0], s=120, color=SUN, edgecolor="#b07d00", label="Sun", depthshade=False)
     ax.scatter(*d.departure_body_au, s=40, color=DEPARTURE, label=f"{d.departure_name} at departure",
                depthshade=False)
-    for pos, label, marker in _arrival_marks(d):
-        ax.scatter(*pos, s=40, color=TARGET, marker=marker, label=label, depthshade=False)
+    for pos, label, kind in d.arrival_marks():
+        ax.scatter(*pos, s=40, color=TARGET, marker=ARRIVAL_MARKERS[kind], label=label, depthshade=False)
     allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
-    for label, style, circle in _limit_circles(d, allp):
-        ax.plot(*(circle.T if circle is not None else ([], [], [])), label=label, **style)
-        if circle is not None:
-            allp = np.vstack([allp, circle])
+    allp = np.vstack([allp, _limit_circles(ax, d, allp, three_d=True)])
     arrows = d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0))))
     for a in arrows:
         allp = np.vstack([allp, a["origin_au"] + a["vector_au"]])
@@ -186,11 +166,10 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.plot(0, 0, marker="o", ms=11, color=SUN, mec="#b07d00", ls="none", label="Sun")
     ax.plot(*d.departure_body_au[:2], marker="o", ms=6, color=DEPARTURE, ls="none",
             label=f"{d.departure_name} at departure")
-    for pos, label, marker in _arrival_marks(d):
-        ax.plot(*pos[:2], marker=marker, ms=6, color=TARGET, ls="none", label=label)
+    for pos, label, kind in d.arrival_marks():
+        ax.plot(*pos[:2], marker=ARRIVAL_MARKERS[kind], ms=6, color=TARGET, ls="none", label=label)
     shown = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
-    for label, style, circle in _limit_circles(d, shown):
-        ax.plot(*(circle[:, :2].T if circle is not None else ([], [])), label=label, **style)
+    _limit_circles(ax, d, shown, three_d=False)
     _arrows_2d(ax, d, float(np.max(np.ptp(shown[:, :2], axis=0))))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [AU]")
@@ -282,9 +261,12 @@ def states(source, *, figsize=FIGSIZE):
     if d.departure_r_au is not None:
         axs[0].plot(d.t_days, d.departure_r_au, color=DEPARTURE, ls="--", lw=0.9, label=d.departure_name)
         axs[0].plot(d.t_days, d.target_r_au, color=TARGET, ls="--", lw=0.9, label=d.target_name)
-    for name, radius in d.limits():
-        color, dash = LIMITS[name]
-        axs[0].axhline(radius, color=color, ls=dash, lw=1.1, label=f"{name} {radius:g} AU")
+    plotted = np.concatenate([d.dist_au, *(r for r in (d.departure_r_au, d.target_r_au) if r is not None)])
+    for m in d.limit_marks(float(plotted.min()), float(plotted.max())):
+        color, dash = LIMITS[m["name"]]
+        # A line over the flight rather than axhline, so that the view includes it.
+        axs[0].plot(d.t_days[[0, -1]] if m["shown"] else [], [m["radius_au"]] * 2 if m["shown"] else [],
+                    color=color, ls=dash, lw=1.1, label=m["label"])
     axs[0].set_ylabel("r [AU]")
     axs[0].legend(fontsize=7, loc="best")
     axs[1].plot(d.t_days, d.latitude_deg, color="#6a4c93")

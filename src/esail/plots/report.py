@@ -13,12 +13,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .data import PlotData, bubble_outline, from_solution, used_accelerations
+from .data import PlotData, bubble_outline, circle_au, from_solution, used_accelerations
 
 THROTTLE_SCALE = [[0.0, "#b8b8b8"], [0.5, "#f4a261"], [1.0, "#c1121f"]]
 CONFIG = {"displaylogo": False, "responsive": True}
 VINF = {"departure": "#2ca02c", "arrival": "#8e44ad"}
 LIMITS = {"r_min": ("#008b8b", "dash"), "r_max": ("#34495e", "dot")}
+ARRIVAL_SYMBOLS = {"target": "diamond", "reached": "square"}
 CONE_FRACTION = 0.3  # the 3-D arrowheads' length, of their arrow's
 
 _CSS = """
@@ -49,24 +50,17 @@ def _layout(fig, title: str, height: int):
 
 
 def _circles(d: PlotData, points):
-    """(name, (samples, 3) circle or None when beyond the view, colour, dash) per distance
-    limit, by the PNG figures' rule (:data:`esail.plots.figures.LIMIT_VIEW`)."""
-    from .figures import LIMIT_VIEW, _circle
-
+    """(label, (samples, 3) circle or None when beyond the view, colour, dash) per distance
+    limit (:meth:`PlotData.limit_marks`); ``points``: what the view shows otherwise (AU)."""
     reach = float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))
-    out = []
-    for name, radius in d.limits():
-        color, dash = LIMITS[name]
-        inside = radius <= LIMIT_VIEW * reach
-        out.append((f"{name} = {radius:g} AU" + ("" if inside else " (beyond the view)"),
-                    _circle(radius) if inside else None, color, dash))
-    return out
+    return [(m["label"], circle_au(m["radius_au"]) if m["shown"] else None, *LIMITS[m["name"]])
+            for m in d.limit_marks(0.0, reach)]
 
 
-def _arrival_marks(d: PlotData):
-    from .figures import _arrival_marks as marks
-
-    return [(pos, label, "diamond" if marker == "D" else "square") for pos, label, marker in marks(d)]
+def _marks(d: PlotData):
+    """The departure and arrival markers: (position, name, colour, symbol)."""
+    return [(d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle"),
+            *((pos, label, "#c0392b", ARRIVAL_SYMBOLS[kind]) for pos, label, kind in d.arrival_marks())]
 
 
 def _hover_vinf(a) -> str:
@@ -95,9 +89,7 @@ def trajectory_figure(d: PlotData):
                       "<br>r = %{customdata[2]:.3f} AU<extra></extra>"))
     fig.add_trace(go.Scatter3d(x=[0], y=[0], z=[0], mode="markers", name="Sun",
                                marker={"size": 8, "color": "#f2b705"}))
-    marks = [(d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle")]
-    marks += [(pos, label, "#c0392b", symbol) for pos, label, symbol in _arrival_marks(d)]
-    for pos, name, color, symbol in marks:
+    for pos, name, color, symbol in _marks(d):
         fig.add_trace(go.Scatter3d(x=[pos[0]], y=[pos[1]], z=[pos[2]], mode="markers", name=name,
                                    marker={"size": 5, "color": color, "symbol": symbol}))
     allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au])
@@ -155,9 +147,7 @@ def top_view_figure(d: PlotData):
         hovertemplate="t = %{customdata[0]:.1f} d<br>kappa = %{customdata[1]:.2f}<extra></extra>"))
     fig.add_trace(go.Scatter(x=[0], y=[0], mode="markers", name="Sun",
                              marker={"size": 14, "color": "#f2b705"}))
-    marks = [(d.departure_body_au, f"{d.departure_name} at departure", "#1f77b4", "circle")]
-    marks += [(pos, label, "#c0392b", symbol) for pos, label, symbol in _arrival_marks(d)]
-    for pos, name, color, symbol in marks:
+    for pos, name, color, symbol in _marks(d):
         fig.add_trace(go.Scatter(x=[pos[0]], y=[pos[1]], mode="markers", name=name,
                                  marker={"size": 9, "color": color, "symbol": symbol}))
     shown = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
@@ -207,8 +197,9 @@ def states_figure(d: PlotData):
     if d.departure_r_au is not None:
         r_rows += [(d.departure_name, d.departure_r_au, "#1f77b4", "dash"),
                    (d.target_name, d.target_r_au, "#c0392b", "dash")]
-    r_rows += [(f"{name} {radius:g} AU", np.full_like(d.t_days, radius), LIMITS[name][0], LIMITS[name][1])
-               for name, radius in d.limits()]
+    plotted = np.concatenate([row[1] for row in r_rows])
+    r_rows += [(m["label"], np.full_like(d.t_days, m["radius_au"] if m["shown"] else np.nan), *LIMITS[m["name"]])
+               for m in d.limit_marks(float(plotted.min()), float(plotted.max()))]
     return _history([
         ("r [AU]", r_rows),
         ("ecl. latitude [deg]", [("latitude", d.latitude_deg, "#6a4c93", "solid")]),
