@@ -125,6 +125,7 @@ def test_orbit_arrival_marks_the_point_reached():
     d = plotdata.from_solution(sol, per_segment=4)
     assert d.arrival_kind == "orbit" and d.arrival_vinf_km_s is None
     assert d.arrival_text == "Mars's orbit reached (Mars 20.9 d ahead)"
+    assert d.summary["arrival"].endswith("the target passed the arrival point 20.91 days earlier (ahead)")
     labels = _legend(figures.top_view(d))
     assert "Mars at arrival" in labels and d.arrival_text in labels
     assert "Top view (ecliptic plane): Earth -> Mars (orbit)" in figures.top_view(d)._suptitle.get_text()

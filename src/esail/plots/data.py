@@ -357,8 +357,6 @@ def _boundary_rows(solution, ends: dict) -> dict:
     """Summary rows for the boundaries: the departure excess, the arrival kind and excess,
     the distance limits. Nothing for a zero-excess rendezvous without limits (as before)."""
     rows = {}
-    values = (solution.info or {}).get("boundaries") or {}
-    dep = values.get("departure") or {}
     boundary = getattr(solution.problem, "departure_boundary", None)
     vec = ends["departure_vinf_km_s"]
     if vec is not None or getattr(boundary, "kind", "zero-excess") != "zero-excess":
@@ -386,7 +384,8 @@ def _boundary_rows(solution, ends: dict) -> dict:
     elif kind == "orbit":
         shift = ends["arrival_shift_days"]
         rows["arrival"] = "orbit (the target's osculating orbit, phase free)" + (
-            f"; the target passes the arrival point {shift:+.2f} days later" if shift is not None else "")
+            "" if shift is None else f"; the target reaches the arrival point {shift:.2f} days later (behind)"
+            if shift >= 0 else f"; the target passed the arrival point {-shift:.2f} days earlier (ahead)")
     limits = [f"{label} {value:g} AU" for label, value in (("r >=", ends["r_min_au"]), ("r <=", ends["r_max_au"]))
               if value is not None]
     if limits:
