@@ -17,13 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .data import PlotData, bubble_outline, from_solution, used_accelerations
+from .data import PlotData, bubble_outline, circle_au, from_solution, used_accelerations
 
 FIGSIZE = (7.0, 5.0)
 SUN = "#f2b705"
 DEPARTURE = "#1f77b4"
 TARGET = "#c0392b"
 GUESS = "#7f7f7f"
+VINF = {"departure": "#2ca02c", "arrival": "#8e44ad"}
+LIMITS = {"r_min": ("#008b8b", (0, (6, 3))), "r_max": ("#34495e", (0, (2, 2)))}
+ARRIVAL_MARKERS = {"target": "D", "reached": "s"}
 SOLUTION_FIGURES = ("trajectory_3d", "top_view", "controls", "states", "thrust", "force_bubble")
 
 
@@ -82,6 +85,18 @@ def _title(fig, d: PlotData, what: str):
 
 
 # ------------------------------------------------------------------ trajectory
+def _limit_circles(ax, d: PlotData, points, three_d: bool) -> np.ndarray:
+    """Dashed circles for the distance limits (a legend entry alone for one beyond the view);
+    ``points``: what the view shows otherwise, (n, 3) AU. Returns the circles' points."""
+    drawn = [np.zeros((0, 3))]
+    for m in d.limit_marks(0.0, float(np.max(np.linalg.norm(np.asarray(points)[:, :2], axis=1)))):
+        color, dash = LIMITS[m["name"]]
+        circle = circle_au(m["radius_au"]) if m["shown"] else np.zeros((0, 3))
+        ax.plot(*(circle.T if three_d else circle[:, :2].T), color=color, ls=dash, lw=1.1, label=m["label"])
+        drawn.append(circle)
+    return np.vstack(drawn)
+
+
 def trajectory_3d(source, *, figsize=FIGSIZE):
     """3-D transfer with the Sun, both orbits (one period each), the bodies at departure and
     arrival, and the transfer coloured by throttle (grey = coasting). Axes in AU."""
@@ -100,9 +115,13 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
     ax.scatter([0], [0], [0], s=120, color=SUN, edgecolor="#b07d00", label="Sun", depthshade=False)
     ax.scatter(*d.departure_body_au, s=40, color=DEPARTURE, label=f"{d.departure_name} at departure",
                depthshade=False)
-    ax.scatter(*d.target_body_au, s=40, color=TARGET, marker="D",
-               label=f"{d.target_name} at arrival", depthshade=False)
+    for pos, label, kind in d.arrival_marks():
+        ax.scatter(*pos, s=40, color=TARGET, marker=ARRIVAL_MARKERS[kind], label=label, depthshade=False)
     allp = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
+    allp = np.vstack([allp, _limit_circles(ax, d, allp, three_d=True)])
+    arrows = d.vinf_arrows(float(np.max(np.ptp(allp[:, :2], axis=0))))
+    for a in arrows:
+        allp = np.vstack([allp, a["origin_au"] + a["vector_au"]])
     half = 0.55 * np.max(np.ptp(allp[:, :2], axis=0))
     cx, cy = 0.5 * (allp[:, 0].max() + allp[:, 0].min()), 0.5 * (allp[:, 1].max() + allp[:, 1].min())
     ax.set_xlim(cx - half, cx + half)
@@ -111,6 +130,9 @@ def trajectory_3d(source, *, figsize=FIGSIZE):
     ax.set_zlim(-zr, zr)
     stretch = half / zr
     ax.set_box_aspect((1.0, 1.0, 0.4))
+    for a in arrows:
+        _arrow_3d(ax, a["origin_au"], a["vector_au"], np.array([0.5 / half, 0.5 / half, 0.2 / zr]),
+                  VINF[a["end"]], a["label"])
     ax.set_xlabel("x [AU]")
     ax.set_ylabel("y [AU]")
     ax.set_zlabel("z [AU]" + (f" (x{0.4 * stretch:.0f} stretched)" if 0.4 * stretch > 1.5 else ""))
@@ -144,8 +166,11 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.plot(0, 0, marker="o", ms=11, color=SUN, mec="#b07d00", ls="none", label="Sun")
     ax.plot(*d.departure_body_au[:2], marker="o", ms=6, color=DEPARTURE, ls="none",
             label=f"{d.departure_name} at departure")
-    ax.plot(*d.target_body_au[:2], marker="D", ms=6, color=TARGET, ls="none",
-            label=f"{d.target_name} at arrival")
+    for pos, label, kind in d.arrival_marks():
+        ax.plot(*pos[:2], marker=ARRIVAL_MARKERS[kind], ms=6, color=TARGET, ls="none", label=label)
+    shown = np.vstack([d.r_au, d.departure_orbit_au, d.target_orbit_au, np.zeros((1, 3))])
+    _limit_circles(ax, d, shown, three_d=False)
+    _arrows_2d(ax, d, float(np.max(np.ptp(shown[:, :2], axis=0))))
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [AU]")
     ax.set_ylabel("y [AU]")
@@ -155,6 +180,41 @@ def top_view(source, *, figsize=(6.4, 6.6)):
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7, frameon=False)
     _title(fig, d, "Top view (ecliptic plane)")
     return fig
+
+
+def _arrow_3d(ax, start, vec, box, color, label):
+    """An arrow from ``start`` along ``vec`` (AU) with a filled head shaped in the axes' box
+    (``box``: box units per AU on each axis), not in data units: the z axis is stretched, and
+    matplotlib's 3-D quiver, which shapes its head in data units, draws it as a tall V."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    tip = start + vec
+    v = vec * box
+    length = float(np.linalg.norm(v))
+    u = v / length
+    elev, azim = np.radians(ax.elev), np.radians(ax.azim)
+    camera = np.array([np.cos(elev) * np.cos(azim), np.cos(elev) * np.sin(azim), np.sin(elev)])
+    side = np.cross(u, camera)  # the head faces the camera (a head in another plane can be edge-on)
+    side = side / np.linalg.norm(side) if np.linalg.norm(side) > 1e-6 else np.array([1.0, 0.0, 0.0])
+    head = 0.22 * length
+    wings = [tip - head * (u * np.cos(0.4) + sign * side * np.sin(0.4)) / box for sign in (1.0, -1.0)]
+    base = tip - 0.8 * head * u / box
+    ax.plot(*np.array([start, base]).T, color=color, lw=1.8, label=label)
+    ax.add_collection3d(Poly3DCollection([np.array([tip, wings[0], base, wings[1]])], facecolor=color,
+                                         edgecolor=color, lw=0.8))
+
+
+def _arrows_2d(ax, d: PlotData, span_au: float):
+    """The excess velocities as arrows in the (x, y) plane, each with a legend entry."""
+    for a in d.vinf_arrows(span_au):
+        start = a["origin_au"][:2]
+        tip = start + a["vector_au"][:2]
+        color = VINF[a["end"]]
+        ax.annotate("", xy=tip, xytext=start, zorder=4,
+                    arrowprops={"arrowstyle": "-|>", "color": color, "lw": 1.8, "mutation_scale": 14,
+                                "shrinkA": 0, "shrinkB": 0})
+        ax.plot([], [], color=color, lw=1.8, label=a["label"])  # (an annotation has no legend entry)
+        ax.update_datalim([start, tip])  # (nor does it autoscale)
 
 
 # ------------------------------------------------------------------ histories
@@ -201,6 +261,12 @@ def states(source, *, figsize=FIGSIZE):
     if d.departure_r_au is not None:
         axs[0].plot(d.t_days, d.departure_r_au, color=DEPARTURE, ls="--", lw=0.9, label=d.departure_name)
         axs[0].plot(d.t_days, d.target_r_au, color=TARGET, ls="--", lw=0.9, label=d.target_name)
+    plotted = np.concatenate([d.dist_au, *(r for r in (d.departure_r_au, d.target_r_au) if r is not None)])
+    for m in d.limit_marks(float(plotted.min()), float(plotted.max())):
+        color, dash = LIMITS[m["name"]]
+        # A line over the flight rather than axhline, so that the view includes it.
+        axs[0].plot(d.t_days[[0, -1]] if m["shown"] else [], [m["radius_au"]] * 2 if m["shown"] else [],
+                    color=color, ls=dash, lw=1.1, label=m["label"])
     axs[0].set_ylabel("r [AU]")
     axs[0].legend(fontsize=7, loc="best")
     axs[1].plot(d.t_days, d.latitude_deg, color="#6a4c93")
