@@ -31,13 +31,13 @@ def refused(data, *words):
         assert word in message, message
 
 
-@pytest.mark.parametrize("version", [None, 2, "1", 0])
+@pytest.mark.parametrize("version", [None, 3, "1", 0, True])
 def test_an_unknown_or_missing_schema_version_is_refused(version):
     def change(d):
         d.pop("schema_version")
         if version is not None:
             d["schema_version"] = version
-    refused(damaged(change), "schema_version", "reads solution schema_version 1")
+    refused(damaged(change), "schema_version", "reads solution schema_version 1 or 2")
 
 
 @pytest.mark.parametrize("key, cut, expected", [

@@ -28,7 +28,13 @@ from .jsonsafe import to_jsonable
 from .plotting import plotter
 from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""The solution.json format written (docs/solution-schema.md). Version 2 (issue 13) adds the
+top-level ``boundaries`` record and the problem's boundary keys."""
+READABLE_SCHEMA_VERSIONS = (1, 2)
+"""Versions :meth:`Solution.from_dict` reads. A version-1 file predates the boundary kinds: its
+problem has none of their keys, which then take their defaults (a zero-excess departure and a
+rendezvous, no distance limit), and that is what it solved."""
 CSV_COLUMNS = ["t_days", "x_km", "y_km", "z_km", "vx_km_s", "vy_km_s", "vz_km_s",
                "kappa", "pitch_deg", "clock_deg", "r_au"]
 
@@ -131,6 +137,45 @@ class Solution:
                 + f", control violation {v['max_control_violation']:.2g}"
                 + (f"; {', '.join(failed)} not met" if failed else "") + ")")
 
+    def boundary_record(self) -> dict:
+        """The problem's boundary kinds and what the solve made of them, in user units: the
+        ``boundaries`` of solution.json (schema 2; docs/solution-schema.md).
+
+        ``{"departure": {"kind", "body", "posed", "solved"}, "arrival": {...}, "path": {...}}``:
+        ``posed`` holds the bounds the problem set, ``solved`` the solved values
+        (``info["boundaries"]``, without the canonical copies; the path's flown distances come
+        from the verification's dense re-integration when there is one, else from the nodes).
+        A solution read from a version-1 file gets the record of its (default) boundaries.
+        """
+        problem = self.problem
+        values = (self.info or {}).get("boundaries") or {}
+        return {"departure": _departure_record(problem.departure_boundary, values.get("departure")),
+                "arrival": self._arrival_record(problem.arrival_boundary, values.get("arrival")),
+                "path": self._path_record(problem.path_limits)}
+
+    def _arrival_record(self, end, values: dict | None) -> dict:
+        if not values and not end.variables:  # (a version-1 file: measured at the last node)
+            values = end.values(np.zeros(0), np.asarray(self.x_nodes)[-1], self.arrival_et)
+        solved = {k: v for k, v in (values or {}).items() if k != "shift_tu"}
+        posed = {}
+        if end.kind == "flyby":
+            posed = {"vinf_min_km_s": end.vinf_min_km_s, "vinf_max_km_s": end.vinf_max_km_s,
+                     "objective": end.objective_kind}
+        elif end.kind == "orbit":
+            lo, hi = end.shift_bounds
+            posed = {"shift_bounds_days": [lo * TU_DAYS, hi * TU_DAYS]}
+        return {"kind": end.kind, "body": end.source.name, "posed": posed, "solved": solved}
+
+    def _path_record(self, limits) -> dict:
+        v = self.verification or {}
+        if "min_r_au" in v:
+            solved = {"min_r_au": v["min_r_au"], "max_r_au": v["max_r_au"], "from": "verification"}
+        else:
+            r = np.linalg.norm(np.asarray(self.x_nodes)[:, :3], axis=1)
+            solved = {"min_r_au": float(r.min()), "max_r_au": float(r.max()), "from": "nodes"}
+        return {"kind": "distance-limits" if limits.active else "none", "posed": limits.to_dict(),
+                "solved": solved}
+
     def trajectory(self) -> dict:
         """The node history in user units: the CSV's columns as arrays."""
         n = len(self.kappa)
@@ -169,6 +214,7 @@ class Solution:
             "frame": "ECLIPJ2000",
             "units": {"t": "days from departure", "position": "km", "velocity": "km/s",
                       "angles": "degrees", "controls": "piecewise constant per segment, RTN frame"},
+            "boundaries": self.boundary_record(),
             "verification": self.verification,
             "info": self.info,
             "trajectory": self.trajectory(),
@@ -188,7 +234,7 @@ class Solution:
 
     @classmethod
     def from_dict(cls, data: dict) -> "Solution":
-        """Rebuild a solution from :meth:`to_dict` output (``schema_version`` 1 only).
+        """Rebuild a solution from :meth:`to_dict` output (``schema_version`` 1 or 2).
 
         The version, the keys, the array shapes (``t_tu`` n + 1, ``x_canonical`` (n + 1, 6),
         ``kappa``, ``pitch_rad``, ``clock_rad`` n) and their finiteness are checked first;
@@ -212,7 +258,7 @@ class Solution:
             nlp_point = _unpack_point(raw.get("nlp_point"))
         except (TypeError, ValueError, KeyError, AttributeError) as exc:
             raise InputError(f"raw.nlp_point is not a packed NLP point ({exc}); delete the key to drop it.") from None
-        return cls(
+        sol = cls(
             problem=problem_from_dict(data["problem"]),
             method=data["method"],
             converged=data["converged"],
@@ -231,6 +277,8 @@ class Solution:
             info=data.get("info") or {},
             nlp_point=nlp_point,
         )
+        _check_boundary_kinds(data.get("boundaries"), sol.problem)
+        return sol
 
     @classmethod
     def from_json(cls, source: str | Path) -> "Solution":
@@ -526,11 +574,12 @@ def _check_header(data) -> None:
     if not isinstance(data, dict):
         raise InputError(f"a solution is a JSON object, not {type(data).__name__}.")
     version = data.get("schema_version")
-    if version != SCHEMA_VERSION:
+    if isinstance(version, bool) or version not in READABLE_SCHEMA_VERSIONS:
         found = "no schema_version" if version is None else f"schema_version={version!r}"
         raise InputError(
             f"{found}: this esail ({__version__}) reads solution schema_version "
-            f"{SCHEMA_VERSION}; re-run the transfer with this version to rewrite it."
+            f"{' or '.join(map(str, READABLE_SCHEMA_VERSIONS))}; re-run the transfer with this "
+            "version to rewrite it."
         )
     missing = [k for k in ("problem", "method", "converged", "solver_status", "iterations", "raw")
                if k not in data]
@@ -545,9 +594,39 @@ def _check_header(data) -> None:
     it = data["iterations"]
     if isinstance(it, bool) or not isinstance(it, int) or it < 0:
         raise InputError(f"iterations={_short(it)} must be a whole number >= 0.")
-    for key in ("verification", "info"):
+    for key in ("verification", "info", "boundaries"):
         if data.get(key) is not None and not isinstance(data[key], dict):
             raise InputError(f"{key}={_short(data[key])} must be an object or null.")
+
+
+def _departure_record(end, values: dict | None) -> dict:
+    """The departure part of :meth:`Solution.boundary_record`."""
+    if not values and not end.variables:  # (a version-1 file: its excess is the posed one)
+        values = end.values(np.zeros(0))
+    posed = {}
+    if end.kind == "vinf-bounded":
+        posed = {"vinf_max_km_s": end.vinf_max_km_s, "c3_max_km2_s2": end.vinf_max_km_s**2}
+    elif end.kind == "vinf-vector":
+        posed = {"vinf_vector_km_s": list(end.vinf_km_s)}
+    solved = {k: v for k, v in (values or {}).items() if k != "vinf_au_tu"}
+    return {"kind": end.kind, "body": end.source.name, "posed": posed, "solved": solved}
+
+
+def _check_boundary_kinds(record, problem) -> None:
+    """A schema-2 file's ``boundaries`` only records what its ``problem`` posed: refuse one
+    whose kinds disagree with it (a hand edit of the record, which would change nothing)."""
+    if not record:
+        return
+    ends = {"departure": problem.departure_boundary.kind, "arrival": problem.arrival_boundary.kind,
+            "path": "distance-limits" if problem.path_limits.active else "none"}
+    for side, kind in ends.items():
+        entry = record.get(side)
+        found = entry.get("kind") if isinstance(entry, dict) else entry
+        if found is not None and found != kind:
+            raise InputError(
+                f"boundaries.{side}.kind={_short(found)} disagrees with the problem ({kind}): the "
+                "problem's keys pose the transfer and 'boundaries' only records it; edit the "
+                "problem's keys (docs/problems.md) and delete 'boundaries'.")
 
 
 def _raw_array(raw: dict, key: str, ndim: int, shape: tuple | None = None, *,

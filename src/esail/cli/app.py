@@ -15,9 +15,9 @@ from ..budget import DEFAULT_MAX_TIME_S
 from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
 from .common import (  # noqa: F401  (EXIT_BAD_INPUT: still importable from here)
     EXIT_BAD_INPUT, EXIT_CODES_HELP, EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, FRAME_NOTE, console,
-    escape, given_options, handle_errors, print_json
+    departure_vinf, escape, given_options, handle_errors, print_json
 )
-from .options import Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays
+from .options import Ac, AlphaMax, Arrive, C3, MaxDays, SailKind, Segments, Throttle, VinfDepart
 
 app = typer.Typer(
     name="esail",
@@ -186,7 +186,15 @@ def transfer(
     depart_between: Optional[Tuple[str, str]] = typer.Option(None, "--depart-between", help="Free departure epoch: EARLIEST LATEST (dates as for --depart); --depart, if given, is the first guess."),
     kernel: Optional[str] = typer.Option(None, "--kernel", help="SPICE SPK kernel holding the target."),
     elements: Optional[str] = typer.Option(None, "--elements", help="TOML/JSON orbital-elements file defining the target."),
-    problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON point-to-point problem file (canonical states)."),
+    arrive: Arrive = "rendezvous",
+    vinf_depart: VinfDepart = None,
+    c3: C3 = None,
+    vinf_arrive_min: Optional[float] = typer.Option(None, "--vinf-arrive-min", help="Flyby only: least arrival v-infinity, km/s."),
+    vinf_arrive_max: Optional[float] = typer.Option(None, "--vinf-arrive-max", help="Flyby only: largest arrival v-infinity, km/s."),
+    objective: str = typer.Option("min-time", "--objective", help="min-time, or max-vinf (a flyby's largest arrival speed within --max-days: the kinetic impactor)."),
+    r_min_au: Optional[float] = typer.Option(None, "--r-min-au", help="Least distance from the Sun along the whole path, AU."),
+    r_max_au: Optional[float] = typer.Option(None, "--r-max-au", help="Largest distance from the Sun along the whole path, AU."),
+    problem_file: Optional[str] = typer.Option(None, "--problem", help="JSON problem file: a rendezvous or a point-to-point problem (docs/problems.md)."),
     out: Optional[str] = typer.Option(None, "--out", help="Directory for solution.json, trajectory.csv and the PNG figures."),
     report: bool = typer.Option(False, "--report", help="Also write report.html (offline, interactive) into --out, or here."),
     no_plots: bool = typer.Option(False, "--no-plots", help="With --out, skip the PNG figures."),
@@ -195,7 +203,11 @@ def transfer(
     max_time: float = typer.Option(DEFAULT_MAX_TIME_S, "--max-time", help="Wall-time budget of the solve, seconds: when it is spent the solve stops with its best result (exit 1 unless it converged and verified)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress lines on stderr."),
 ):
-    """Minimum-time rendezvous from DEPARTURE to TARGET, verified by independent integration.
+    """Minimum-time transfer from DEPARTURE to TARGET, verified by independent integration.
+
+    A rendezvous by default; --arrive flyby or orbit, a departure excess (--vinf-depart or
+    --c3), a distance limit (--r-min-au, --r-max-au) and --objective max-vinf pose the other
+    missions (docs/problems.md).
 
     Exit codes: 0 verified; 1 the solver did not converge or gave up;
     2 bad input; 3 converged but failed verification; 4 internal error
@@ -222,6 +234,8 @@ def transfer(
             raise InputError(f"{', '.join(sail_flags)} beside --problem FILE: the file's sail keys (sail, "
                              "ac_mm_s2, throttle, alpha_max_deg) are used; drop "
                              f"{'it' if len(sail_flags) == 1 else 'them'} and set the key in the file.")
+        _refuse_boundaries_beside_problem(arrive, vinf_depart, c3, vinf_arrive_min, vinf_arrive_max,
+                                          objective, r_min_au, r_max_au)
         problem = PointToPoint.from_file(problem_file)
     else:
         if not (departure and target):
@@ -236,7 +250,10 @@ def transfer(
         sail_model = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)
         problem = Rendezvous(target=target, depart=depart, sail=sail_model, departure=departure,
                              max_days=max_days, kernel=kernel, elements=elements,
-                             depart_between=tuple(depart_between) if depart_between else None)
+                             depart_between=tuple(depart_between) if depart_between else None,
+                             arrive=arrive, vinf_depart_km_s=departure_vinf(vinf_depart, c3),
+                             vinf_arrive_min_km_s=vinf_arrive_min, vinf_arrive_max_km_s=vinf_arrive_max,
+                             objective=objective, r_min_au=r_min_au, r_max_au=r_max_au)
     from ..solution import check_out_dir
 
     check_out_dir(out)  # before the solve: a bad --out must not cost one
@@ -283,6 +300,28 @@ def transfer(
         raise typer.Exit(EXIT_NOT_CONVERGED)
     if not sol.verified:
         raise typer.Exit(EXIT_NOT_VERIFIED)
+
+
+BOUNDARY_OPTIONS = {"arrive": "rendezvous", "vinf_depart": None, "c3": None, "vinf_arrive_min": None,
+                    "vinf_arrive_max": None, "objective": "min-time", "r_min_au": None, "r_max_au": None}
+"""transfer's boundary options (parameter name: default), which a problem file's keys replace."""
+
+
+def _refuse_boundaries_beside_problem(*values) -> None:
+    """Refuse boundary options beside --problem FILE, as the other options the file holds: given
+    on the command line (even at their default), or (a command called as a function) not at
+    their default."""
+    from ..errors import InputError
+
+    names = list(BOUNDARY_OPTIONS)
+    flags = given_options(*names)
+    flags += [f"--{n.replace('_', '-')}" for n, v in zip(names, values)
+              if v != BOUNDARY_OPTIONS[n] and f"--{n.replace('_', '-')}" not in flags]
+    if flags:
+        raise InputError(f"{', '.join(flags)} beside --problem FILE: the file's keys (arrive, "
+                         "vinf_depart_km_s, vinf_arrive_min_km_s, vinf_arrive_max_km_s, objective, "
+                         "r_min_au, r_max_au; docs/problems.md) pose the boundaries; drop "
+                         f"{'it' if len(flags) == 1 else 'them'} and set the key in the file.")
 
 
 def _plot_options(out, report: bool, no_plots: bool) -> bool:
@@ -340,6 +379,8 @@ def _method_line(sol) -> str:
                  f"{sum(st.get('iterations') or 0 for st in stages)} iterations")
         if name == "hybrid":
             line += " (no Bezier stage: a thrust-dominated far target)"
+    elif name == "hybrid" and info.get("bezier_skipped"):  # (a kind the shapes cannot pose)
+        line += f"; no Bezier stage ({info['bezier_skipped']}), direct from its own guesses"
     elif name == "hybrid":
         b = info.get("bezier") or {}
         line += (f"; Bezier stage {_fmt(b.get('tf_days'), '.2f')} d "
@@ -360,6 +401,57 @@ def _epoch_rows(sol) -> list[tuple[str, str]]:
     return rows
 
 
+def _boundary_rows(sol) -> list[tuple[str, str]]:
+    """The boundary kinds and their solved values (Solution.boundary_record), with what the
+    verification found where it checks them."""
+    record = sol.boundary_record()
+    v = sol.verification or {}
+    dep, arr, path = record["departure"], record["arrival"], record["path"]
+    unmet = lambda key: " (NOT met)" if v.get(key) is False else ""  # noqa: E731
+    if dep["kind"] == "zero-excess":
+        depart = "zero excess (leaves on the body's orbit)"
+    else:
+        posed = dep["posed"]
+        if dep["kind"] == "vinf-bounded":
+            depart = (f"v-inf <= {posed['vinf_max_km_s']:g} km/s (C3 <= {posed['c3_max_km2_s2']:.4g} "
+                      "km^2/s^2), direction free")
+        else:
+            depart = "v-inf (" + ", ".join(f"{c:g}" for c in posed["vinf_vector_km_s"]) + ") km/s given"
+        speed = dep["solved"].get("vinf_speed_km_s")
+        c3 = speed**2 if isinstance(speed, (int, float)) else None
+        depart += (f": {_fmt(speed, '.3f')} km/s (C3 {_fmt(c3, '.2f')} km^2/s^2)"
+                   + unmet("departure_vinf_ok"))
+    solved = arr["solved"]
+    if arr["kind"] == "flyby":
+        posed = arr["posed"]
+        lo, hi = posed.get("vinf_min_km_s"), posed.get("vinf_max_km_s")
+        bound = ("" if lo is None and hi is None else
+                 f", v-inf in [{lo:g}, {hi:g}] km/s" if lo is not None and hi is not None else
+                 f", v-inf >= {lo:g} km/s" if lo is not None else f", v-inf <= {hi:g} km/s")
+        goal = ", largest v-inf sought" if posed.get("objective") == "max-vinf" else ""
+        arrive = (f"flyby (velocity free{bound}{goal}): arrival v-inf "
+                  f"{_fmt(solved.get('vinf_speed_km_s'), '.3f')} km/s" + unmet("arrival_ok"))
+    elif arr["kind"] == "orbit":
+        arrive = (f"orbit of {arr['body']} (phase free): the target's phase shift "
+                  f"{_fmt(solved.get('shift_days'), '+.2f')} days")
+    else:
+        arrive = "rendezvous (position and velocity)"
+    rows = [("departure boundary", depart), ("arrival boundary", arrive)]
+    if path["kind"] != "none":
+        lo, hi = path["posed"].get("r_min_au"), path["posed"].get("r_max_au")
+        limit = " and ".join(t for t in (lo is not None and f"r >= {lo:g} AU",
+                                         hi is not None and f"r <= {hi:g} AU") if t)
+        rows.append(("distance from Sun", f"{limit}: flown {_fmt(path['solved'].get('min_r_au'), '.4f')} .. "
+                                          f"{_fmt(path['solved'].get('max_r_au'), '.4f')} AU" + unmet("path_ok")))
+    return rows
+
+
+def _velocity_miss(sol, v: dict, tol: dict) -> str:
+    if v.get("velocity_miss_m_s") is None and not sol.problem.arrival_boundary.matches_velocity:
+        return "n/a (flyby: velocity free)"
+    return f"{_fmt(v.get('velocity_miss_m_s'), '.5f')} m/s (tolerance {_fmt(tol.get('velocity_m_s'), 'g')})"
+
+
 def _print_summary(sol, paths) -> None:
     from rich.table import Table
 
@@ -370,13 +462,14 @@ def _print_summary(sol, paths) -> None:
     table.add_column("value")
     rows = [("flight time", f"{sol.tf_days:.2f} days ({sol.tf_days / 365.25:.3f} years)"),
             *_epoch_rows(sol),
+            *_boundary_rows(sol),
             ("method", _method_line(sol)),
             ("solver", f"{sol.solver_status}, {sol.iterations} iterations"),
             ("time", f"build {sol.build_time_s:.2f} s, solve {sol.solve_time_s:.2f} s")]
     if v:
         tol = v.get("tolerances") or {}
         rows += [("position miss", f"{_fmt(v.get('position_miss_km'), '.3f')} km (tolerance {_fmt(tol.get('position_km'), 'g')})"),
-                 ("velocity miss", f"{_fmt(v.get('velocity_miss_m_s'), '.5f')} m/s (tolerance {_fmt(tol.get('velocity_m_s'), 'g')})"),
+                 ("velocity miss", _velocity_miss(sol, v, tol)),
                  ("max segment defect", f"{_fmt(v.get('max_segment_defect_km'), '.3f')} km"),
                  ("max control violation", f"{_fmt(v.get('max_control_violation'), '.2e')} of a_c r_E/r")]
     for key, value in rows:

@@ -130,6 +130,23 @@ def given_options(*params: str) -> list[str]:
     return out
 
 
+def departure_vinf(vinf_depart: float | None, c3: float | None) -> float | None:
+    """The departure excess bound (km/s) from --vinf-depart or --c3 (km^2/s^2, its square)."""
+    import math
+
+    from ..errors import InputError
+
+    if c3 is None:
+        return vinf_depart
+    if vinf_depart is not None:
+        raise InputError(f"--vinf-depart {vinf_depart:g} and --c3 {c3:g} both bound the departure excess "
+                         "(C3 = v-infinity^2): give one of them.")
+    if not (math.isfinite(c3) and c3 >= 0.0):
+        raise InputError(f"--c3 {c3!r}: a launcher's C3 is a number of km^2/s^2, 0 or more "
+                         "(e.g. --c3 9 for 3 km/s).")
+    return math.sqrt(c3)
+
+
 def _orbit_source() -> str:
     """Which of the command's inputs defined the orbit that could not be propagated."""
     ctx = _current_context()

@@ -25,3 +25,11 @@ Workers = Annotated[Optional[int], typer.Option(
     "--workers", help="Local worker processes (default: one per core; 1: this process).")]
 Scheduler = Annotated[Optional[str], typer.Option(
     "--scheduler", help="Run on an existing Dask cluster, tcp://HOST:PORT.")]
+Arrive = Annotated[str, typer.Option(
+    "--arrive", help="Arrival kind: rendezvous (position and velocity), flyby (position only; the "
+    "arrival v-infinity is reported) or orbit (the target's orbit, phase free). docs/problems.md.")]
+VinfDepart = Annotated[Optional[float], typer.Option(
+    "--vinf-depart", help="Departure hyperbolic excess allowed, km/s, its direction free (default 0: "
+    "leave on the body's orbit).")]
+C3 = Annotated[Optional[float], typer.Option(
+    "--c3", help="The same bound as a launcher's C3 = v-infinity^2, km^2/s^2 (not with --vinf-depart).")]
