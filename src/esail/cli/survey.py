@@ -9,6 +9,7 @@ import typer
 
 from .common import escape, handle_errors, print_json
 from .options import (
+    Arrive, C3, VinfDepart,
     AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, DateFrom, DateTo,
     Workers, Scheduler
 )
@@ -38,6 +39,9 @@ def run(
     alpha_max: AlphaMax = 90.0,
     kind: SailKind = "esail",
     max_days: MaxDays = None,
+    arrive: Arrive = "rendezvous",
+    vinf_depart: VinfDepart = None,
+    c3: C3 = None,
     segments: Segments = None,
     candidates: Candidates = None,
     max_iter: MaxIter = None,
@@ -66,7 +70,8 @@ def run(
 
     methods = list(dict.fromkeys(check_method(m) for m in method.split(",") if m.strip())) or [check_method("")]
     tmpl = sw.template(departure, None, ac=acs[0], method=methods[0], sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter,
+                       arrive=arrive, vinf_depart=vinf_depart, c3=c3)
     check_executor_args(scheduler, workers)
     sw.refuse_workers_with_scheduler(scheduler, workers is not None)
     from .common import given_options

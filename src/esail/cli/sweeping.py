@@ -13,9 +13,14 @@ EXIT_INTERRUPTED = 130
 
 
 def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_days, segments,
-             candidates=None, max_iter=None):
-    """The case every sweep case is a variation of (validated now, before anything runs)."""
+             candidates=None, max_iter=None, arrive="rendezvous", vinf_depart=None, c3=None):
+    """The case every sweep case is a variation of (validated now, before anything runs).
+
+    ``arrive``, ``vinf_depart`` (km/s) or ``c3`` (km^2/s^2): the boundaries, as for ``esail
+    transfer`` (docs/problems.md)."""
+    from ..boundaries import ARRIVAL_KINDS, Departure
     from ..ephemeris import get_body
+    from .common import departure_vinf
     from ..errors import InputError
     from ..sail import make_sail
     from ..sweeps.cases import Case, check_method
@@ -29,6 +34,9 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
         raise InputError(f"--candidates {candidates!r}: try 1 to 10 initial guesses per cold solve.")
     if max_iter is not None and not (10 <= max_iter <= 100000):
         raise InputError(f"--max-iter {max_iter!r}: give IPOPT 10 to 100000 iterations per solve.")
+    if arrive not in ARRIVAL_KINDS:
+        raise InputError(f"--arrive {arrive!r}: choose one of {', '.join(ARRIVAL_KINDS)}.")
+    vinf = Departure(None, departure_vinf(vinf_depart, c3) or 0.0).vinf_max_km_s  # validates
     departure = str(departure).strip().lower()
     get_body(departure)
     if target is not None:
@@ -41,7 +49,8 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
                         if v is not None))
     return Case(departure=departure, target=target or "", depart_et=0.0, ac_mm_s2=float(ac),
                 method=check_method(method), sail=str(sail).lower(), throttle=throttle,
-                alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts)
+                alpha_max_deg=float(alpha_max), max_days=max_days, method_options=opts,
+                arrive=arrive, vinf_depart_km_s=vinf)
 
 
 def refuse_ignored(methods, *, segments=None, candidates=None, max_iter=None, chain_given=False) -> None:

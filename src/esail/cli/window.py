@@ -8,6 +8,7 @@ import typer
 
 from .common import handle_errors, print_json
 from .options import (
+    Arrive, C3, VinfDepart,
     Ac, AlphaMax, Throttle, SailKind, Segments, MaxDays, Candidates, MaxIter, DateFrom,
     DateTo, Workers, Scheduler
 )
@@ -30,6 +31,9 @@ def window(
     alpha_max: AlphaMax = 90.0,
     kind: SailKind = "esail",
     max_days: MaxDays = None,
+    arrive: Arrive = "rendezvous",
+    vinf_depart: VinfDepart = None,
+    c3: C3 = None,
     segments: Segments = None,
     candidates: Candidates = None,
     max_iter: MaxIter = None,
@@ -55,7 +59,8 @@ def window(
     from . import sweeping as sw
 
     tmpl = sw.template(departure, target, ac=ac, method=method, sail=kind, throttle=throttle,
-                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter)
+                       alpha_max=alpha_max, max_days=max_days, segments=segments, candidates=candidates, max_iter=max_iter,
+                       arrive=arrive, vinf_depart=vinf_depart, c3=c3)
     check_executor_args(scheduler, workers)
     sw.refuse_workers_with_scheduler(scheduler, workers is not None)
     sw.refuse_ignored([tmpl.method], segments=segments, candidates=candidates, max_iter=max_iter,
@@ -94,7 +99,8 @@ def window(
                 from ..sweeps.plots import window_figure
 
                 files["plot"] = window_figure(result, out_dir / "window.png",
-                                              title=f"{tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2")
+                                              title=f"{tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2"
+                                                    + (f", {tmpl.boundaries()}" if tmpl.boundaries() else ""))
             except InputError as exc:
                 result["notes"].append(str(exc))
             if result["best"] is not None:
@@ -123,7 +129,8 @@ def _print(result: dict, tmpl, ac: float) -> None:
     c = console()
     w = result["window"]
     wide = c.width >= WIDE
-    table = Table(title=escape(f"Launch window {tmpl.departure} -> {tmpl.target}, a_c {ac:g} mm/s^2 "
+    what = f", {tmpl.boundaries()}" if tmpl.boundaries() else ""
+    table = Table(title=escape(f"Launch window {tmpl.departure} -> {tmpl.target}{what}, a_c {ac:g} mm/s^2 "
                                f"({w['from_tdb'][:10]} .. {w['to_tdb'][:10]}, every {w['step_days']:g} d)"),
                   caption="dates TDB; * refined with the departure epoch free"
                           + ("" if wide else f"; the warm-start column needs {WIDE} columns (or see --json)"),

@@ -36,6 +36,9 @@ class Case:
     ``depart_between``: (earliest, latest) departure epochs, TDB s past J2000, when the
     departure epoch is an optimisation variable (then ``depart_et`` is its first guess).
     ``kind``: what produced the case (survey, window, refine, study); not part of the key.
+    ``arrive``, ``vinf_depart_km_s``: the boundaries (``Rendezvous(arrive=...,
+    vinf_depart_km_s=...)``); in the key only when not the default (a rendezvous with zero
+    excess), so the keys of stores written before them still name the same cases.
     """
 
     departure: str
@@ -50,6 +53,8 @@ class Case:
     depart_between: tuple[float, float] | None = None
     method_options: tuple = field(default_factory=tuple)  # sorted (name, value) pairs
     kind: str = "survey"
+    arrive: str = "rendezvous"
+    vinf_depart_km_s: float = 0.0
 
     @property
     def depart_tdb(self) -> str:
@@ -64,10 +69,21 @@ class Case:
             f"{self.sail}/{self.throttle}/pitch<={self.alpha_max_deg:g}",
             f"max_days={'auto' if self.max_days is None else format(self.max_days, 'g')}",
         ]
+        if self.arrive != "rendezvous":
+            parts.append(f"arrive={self.arrive}")
+        if self.vinf_depart_km_s:
+            parts.append(f"vinf_depart={self.vinf_depart_km_s:.6g}")
         if self.depart_between is not None:
             lo, hi = self.depart_between
             parts.append(f"free={et_to_iso(lo)}..{et_to_iso(hi)}")
         return "|".join(parts)
+
+    def boundaries(self) -> str:
+        """The boundaries in words, for titles ("" for a zero-excess rendezvous)."""
+        parts = [] if self.arrive == "rendezvous" else [self.arrive]
+        if self.vinf_depart_km_s:
+            parts.append(f"v-inf depart <= {self.vinf_depart_km_s:g} km/s")
+        return ", ".join(parts)
 
     def to_dict(self) -> dict:
         d = asdict(self)
