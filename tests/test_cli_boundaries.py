@@ -142,7 +142,7 @@ def test_default_summary_names_its_boundaries(monkeypatch):
     returning(monkeypatch, lambda problem: Solution.from_json(FIXTURE))
     res = run(*EM)
     assert res.exit_code == 0, res.output
-    assert "zero excess (leaves on the body's orbit)" in res.stdout
+    assert "zero excess (leaves on Earth's orbit)" in res.stdout
     assert "rendezvous (position and velocity)" in res.stdout
     assert "distance from Sun" not in res.stdout  # no limit, no row
     assert "0.00102 m/s (tolerance 0.01)" in res.stdout

@@ -409,7 +409,8 @@ def _boundary_rows(sol) -> list[tuple[str, str]]:
     dep, arr, path = record["departure"], record["arrival"], record["path"]
     unmet = lambda key: " (NOT met)" if v.get(key) is False else ""  # noqa: E731
     if dep["kind"] == "zero-excess":
-        depart = "zero excess (leaves on the body's orbit)"
+        depart = (f"zero excess (leaves on {dep['body']}'s orbit)" if _has_epoch(sol.problem)
+                  else f"zero excess (starts at {dep['body']})")
     else:
         posed = dep["posed"]
         if dep["kind"] == "vinf-bounded":
