@@ -360,6 +360,10 @@ def test_window_table_keeps_dates_whole(monkeypatch, capsys, columns):
     class Tmpl:
         departure, target = "Earth", "Mars"
 
+        @staticmethod
+        def boundaries():  # (Case.boundaries: "" for a zero-excess rendezvous)
+            return ""
+
     window._print(window_result(), Tmpl, 1.0)
     out = capsys.readouterr().out
     assert "…" not in out
