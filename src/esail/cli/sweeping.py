@@ -20,10 +20,10 @@ def template(departure, target, *, ac, method, sail, throttle, alpha_max, max_da
     transfer`` (docs/problems.md)."""
     from ..boundaries import ARRIVAL_KINDS, Departure
     from ..ephemeris import get_body
-    from .common import departure_vinf
     from ..errors import InputError
     from ..sail import make_sail
     from ..sweeps.cases import Case, check_method
+    from .common import departure_vinf
 
     make_sail(sail, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)  # validates
     if max_days is not None and not (max_days > 1):
