@@ -35,12 +35,14 @@ def solve(free_method, direct, problem):
     tried = [{"stage": "without the limits", "converged": free.converged, "verified": free.verified,
               "tf_days": free.tf_days}]
     best = None
-    if free.converged and free.verified:
+    if free.verified:  # (converged, or a feasible point the solver stopped on)
         same = dataclasses.replace(free, problem=problem, verification=None, info=dict(free.info))
         same.verify()
         tried.append({"stage": "the free answer against the limits", "verified": same.verified})
-        if same.verified:
+        if same.verified and same.converged:
             return _done(same, tried, "inactive: the transfer without them keeps them")
+        if same.verified:
+            best = same
         if not run.expired() and _keeps(problem.path_limits, free.x_nodes[-1][:3]):
             # (Where the free transfer arrives outside the limits, the limited one must arrive
             # at another epoch, on another family: its warm start only costs time; measured,
@@ -51,7 +53,8 @@ def solve(free_method, direct, problem):
                 warm = direct.refine(problem, warm)
             tried.append({"stage": "from the free transfer", "converged": warm.converged,
                           "verified": warm.verified, "tf_days": warm.tf_days, "iterations": warm.iterations})
-            best = warm
+            if best is None or warm.rank < best.rank:
+                best = warm
             if warm.verified and warm.converged:
                 return _done(warm, tried, "active: solved from the transfer without them")
     if run.expired() and best is not None:
