@@ -79,16 +79,16 @@ class UnsupportedProblem(InputError):
 def unsupported(problem) -> str | None:
     """What of ``problem`` the Bezier NLP cannot represent, or None.
 
-    Its shapes fix four control points per coordinate from the two end states: both ends must
-    be pinned to a known state (no departure excess, no free arrival velocity or phase), the
-    objective the flight time, and no path limit enforced (its check points carry the sail's
-    set only)."""
+    Its shapes fix control points from the two ends, read off the boundaries: a pinned end
+    fixes two per coordinate (P_0, P_1 or P_{n-1}, P_n); a departure excess bounded in
+    magnitude frees P_1 (the start velocity within the bound, one constraint row), a given
+    one shifts it; a flyby (position matched) frees P_{n-1}, with its optional arrival
+    v-infinity bounds one constraint row; an orbit arrival's free phase is one more variable,
+    the time shift at which the target is read. Not representable: an objective other than
+    the flight time (the candidates are ranked and pruned by it) and a distance limit (the
+    check points carry the sail's set only)."""
     missing = []
-    dep, arr = problem.departure_boundary, problem.arrival_boundary
-    if not dep.pinned:
-        missing.append("a departure v-infinity")
-    if not arr.pinned:
-        missing.append(arr.described)
+    arr = problem.arrival_boundary
     if arr.objective_kind != "min-time":
         missing.append(f"the objective {arr.objective_kind}")
     if problem.path_limits.active:
@@ -134,12 +134,17 @@ class BezierShape:
     """Bezier curves of rho, theta, z over a flight time T (TU).
 
     ``P``: control points, shape (3, n + 1), rows rho (AU), theta (rad, unwrapped), z (AU).
+    ``boundaries``: what the shape's ends come to, recorded like a solution's
+    ``info["boundaries"]`` (:func:`shape_boundaries`), None until solved.
     Provides ``coords`` and ``cartesian`` like :class:`esail.methods.guess.CubicShape`, so the
     direct method can start from it (:meth:`esail.methods.direct.Direct.solve_shape`).
     """
 
     P: np.ndarray
     T: float
+    delta_tu: float = 0.0
+    """An orbit arrival's free phase: the target is met at T + shift_tu + delta_tu (TU)."""
+    boundaries: dict | None = None
 
     @property
     def degree(self) -> int:
@@ -212,12 +217,14 @@ def _required_function(sail, frame: str = "rtn"):
     return ca.Function("required", [q, dq, ddq, tf], [a, r])
 
 
-def _arrival_cylindrical(arrival, tf, ref):
-    """Target (q_f, q'_f) at tf: q = (rho, theta unwrapped, z), primes tau-derivatives.
+def _arrival_cylindrical(arrival, tf, ref, scale=None):
+    """Target (q_f, q'_f) at tf: q = (rho, theta unwrapped, z), primes tau-derivatives
+    (time derivatives times ``scale``, the flight time; None: ``tf`` itself).
 
     The azimuth is unwrapped continuously in tf about the reference line
     theta_ref(tf) = ref[0] + ref[2] (tf - ref[1]) (the guess's unwrapped target azimuth and
-    the target's mean motion), so the revolution count stays fixed while tf moves.
+    the target's mean motion), so the revolution count stays fixed while tf moves. (An orbit
+    arrival reads the target at tf + delta, its free phase, and scales by tf alone.)
     """
     import casadi as ca
 
@@ -229,7 +236,7 @@ def _arrival_cylindrical(arrival, tf, ref):
     theta = th_ref + ca.atan2(py * c - px * s, px * c + py * s)
     rho_dot = (px * vx + py * vy) / rho
     theta_dot = (px * vy - py * vx) / rho**2
-    return ca.vertcat(rho, theta, pz), tf * ca.vertcat(rho_dot, theta_dot, vz)
+    return ca.vertcat(rho, theta, pz), (tf if scale is None else scale) * ca.vertcat(rho_dot, theta_dot, vz)
 
 
 @lru_cache(maxsize=8)
@@ -282,20 +289,50 @@ def _local(sail) -> dict:
     return out
 
 
+def _start_state(problem):
+    """The departure state the shape starts from (canonical): the source's, plus a given
+    excess vector (which shifts P_1); with a bounded excess the source's own state is the
+    start guess and P_1 is free."""
+    dep = problem.departure_boundary
+    if dep.pinned or dep.variables:
+        return problem.departure_state()
+    return dep.start_state(problem.et0)
+
+
+def _layout(problem, n: int) -> dict:
+    """Where the boundaries' variables sit in the NLP's vector: [tf, P_2..P_{n-2}, then P_1
+    when the departure excess is free (bounded magnitude), P_{n-1} when the arrival velocity
+    is free (a flyby), the arrival's time shift delta when its phase is free (an orbit), then
+    the witnesses]. Read off the boundaries; a rendezvous adds nothing."""
+    dep, arr = problem.departure_boundary, problem.arrival_boundary
+    at = 1 + 3 * (n - 3)
+    out = {"p1": None, "pn1": None, "delta": None}
+    if dep.variables:
+        out["p1"], at = at, at + 3
+    if arr.match == "position":
+        out["pn1"], at = at, at + 3
+    if arr.variables:
+        out["delta"], at = at, at + 1
+    out["ns"] = at
+    return out
+
+
 def _build(problem, n: int, tau) -> dict:
-    """The Bezier NLP: variables [tf, free control points P_2..P_{n-2} (column by column)]
-    and, for sails without a witness-free description of S, a witness control per point.
+    """The Bezier NLP: variables [tf, free control points P_2..P_{n-2} (column by column), the
+    boundaries' own (:func:`_layout`)] and, for sails without a witness-free description of
+    S, a witness control per point.
 
     ``tau``: the check points (an int m for m uniform ones, tau_k = k / (m - 1)).
     Parameters p = (theta_ref, tf_ref, rate_ref) of the azimuth unwrapping. Constraints
     (:func:`_local`) at each check point, point-major: the constraints of point k are rows
-    k nc .. k nc + nc - 1.
+    k nc .. k nc + nc - 1; then the boundaries' rows (:func:`_boundary_rows`).
     """
     import casadi as ca
 
     sail = problem.sail
     loc = _local(sail)
-    r0, v0 = problem.departure_state()
+    lay = _layout(problem, n)
+    r0, v0 = _start_state(problem)
     q0, qd0 = guesses.cylindrical(r0, v0)
     tau = np.linspace(0.0, 1.0, tau) if np.ndim(tau) == 0 else np.asarray(tau, dtype=float)
     m = len(tau)
@@ -304,8 +341,13 @@ def _build(problem, n: int, tau) -> dict:
     tf = ca.MX.sym("tf")
     Pf = ca.MX.sym("P", 3, n - 3)
     ref = ca.MX.sym("ref", 3)
-    qf, dqf = _arrival_cylindrical(problem.arrival_function(), tf, ref)
+    own = {k: ca.MX.sym(k, 3) for k in ("p1", "pn1") if lay[k] is not None}
+    delta = ca.MX.sym("delta") if lay["delta"] is not None else None
+    # An orbit arrival reads the target delta later: the end points move with tf + delta.
+    qf, dqf = (_arrival_cylindrical(problem.arrival_function(), tf, ref) if delta is None
+               else _arrival_cylindrical(problem.arrival_function(), tf + delta, ref, scale=tf))
     p0, p1, pn1, pn = boundary_points(ca.DM(q0), tf * ca.DM(qd0), qf, dqf, n)
+    p1, pn1 = own.get("p1", p1), own.get("pn1", pn1)
     P = ca.horzcat(p0, p1, Pf, pn1, pn)
     # A: (10 m) x n_z, z = [tf; vec(P)]: row 10 k + 3 d + c is d^d q_c / dtau^d at tau_k, row
     # 10 k + 9 is tf; so the stacked per-point inputs are Y = A z.
@@ -320,20 +362,32 @@ def _build(problem, n: int, tau) -> dict:
     Y = ca.reshape(ca.mtimes(A, z), 10, m)
 
     U = ca.MX.sym("U", loc["nu"], m)
-    g = ca.vec(loc["local"].map(m)(Y[:9, :], Y[9, :], U))
-    lbg, ubg = np.tile(loc["lo"], m), np.tile(loc["hi"], m)
+    g_pts = ca.vec(loc["local"].map(m)(Y[:9, :], Y[9, :], U))
+    g_b, lo_b, hi_b = _boundary_rows(problem, n, tf, P, q0, qd0, dqf, delta)
+    g = ca.vertcat(g_pts, *g_b)
+    lbg = np.concatenate([np.tile(loc["lo"], m), lo_b])
+    ubg = np.concatenate([np.tile(loc["hi"], m), hi_b])
     t_lo, t_hi = problem.tf_bounds
     if problem.tf_fixed is not None:
         t_lo = t_hi = problem.tf_fixed
-    w = ca.vertcat(tf, ca.vec(Pf), ca.vec(U))
-    free = np.full(3 * (n - 3), np.inf)
-    lbx = np.concatenate([[t_lo], -free, np.tile(loc["u_lo"], m)])
-    ubx = np.concatenate([[t_hi], free, np.tile(loc["u_hi"], m)])
+    shape_vars = [tf, ca.vec(Pf), *own.values(), *([delta] if delta is not None else [])]
+    ws = ca.vertcat(*shape_vars)
+    w = ca.vertcat(*shape_vars, ca.vec(U))
+    free = np.full(lay["ns"] - 1, np.inf)
+    if delta is not None:
+        d_lo, d_hi = problem.arrival_boundary.variable_bounds()
+        free_lo, free_hi = -free, free.copy()
+        free_lo[-1], free_hi[-1] = d_lo[0], d_hi[0]
+    else:
+        free_lo, free_hi = -free, free
+    lbx = np.concatenate([[t_lo], free_lo, np.tile(loc["u_lo"], m)])
+    ubx = np.concatenate([[t_hi], free_hi, np.tile(loc["u_hi"], m)])
     objective = tf if problem.tf_fixed is None else 0 * tf
-    points = ca.Function("points", [tf, ca.vec(Pf), ref], [P])
+    points = ca.Function("points", [ws, ref], [P])
     out = {"nlp": {"x": w, "p": ref, "f": objective, "g": g}, "lbx": lbx, "ubx": ubx,
            "lbg": lbg, "ubg": ubg, "witness": loc["witness"], "points": points,
-           "required": _required_function(sail), "tau": tau, "options": {}, "nc": loc["nc"]}
+           "required": _required_function(sail), "tau": tau, "options": {}, "nc": loc["nc"],
+           "layout": lay, "boundary_rows": len(lo_b)}
     if loc["witness"]:
         return out
     # Derivatives assembled from their structure: with the per-point 10 x 10 derivatives
@@ -344,18 +398,26 @@ def _build(problem, n: int, tau) -> dict:
     # derivatives (tests/test_bezier.py checks it) at a fraction of the cost: the automatic
     # Hessian spent 13 ms per call on Earth -> Mars, n = 12, m = 150, a Gram-matrix
     # assembly in the RTN frame 4.2 ms, this form in the velocity-free frame 1.9 ms.
+    # The boundaries' few rows (a v-infinity bound, an epoch range) take CasADi's own
+    # derivatives, and an orbit's shift delta enters like tf (T's last column, its curvature).
     nc = loc["nc"]
     At = A.T
     dP = ca.jacobian(ca.vec(P), tf)  # (3 (n + 1)) x 1, column-major over P
     ddP = ca.jacobian(dP, tf)
-    n_w = 1 + 3 * (n - 3)
-    # T = dz/dw: the tf column [1; dP], the free points' identity
-    T_const = np.zeros((n_z - 1, n_w - 1))
-    for l in range(2, n - 1):
+    n_w = lay["ns"]
+    # T = dz/dw: the tf column [1; dP], the free points' identity (P_2..P_{n-2}, then P_1 and
+    # P_{n-1} when free), delta's column d vec(P) / d delta
+    free_cols = list(range(2, n - 1)) + [l for k, l in (("p1", 1), ("pn1", n - 1)) if lay[k] is not None]
+    n_lin = 3 * len(free_cols)
+    T_const = np.zeros((n_z - 1, n_lin))
+    for j, l in enumerate(free_cols):
         for c in range(3):
-            T_const[3 * l + c, 3 * (l - 2) + c] = 1.0
-    T = ca.vertcat(ca.horzcat(1, ca.DM(1, n_w - 1)),
-                   ca.horzcat(dP, ca.DM(ca.sparsify(ca.DM(T_const)))))
+            T_const[3 * l + c, 3 * j + c] = 1.0
+    lower = [dP, ca.DM(ca.sparsify(ca.DM(T_const)))]
+    if delta is not None:
+        dPd = ca.jacobian(ca.vec(P), delta)
+        lower.append(dPd)
+    T = ca.vertcat(ca.horzcat(1, ca.DM(1, n_w - 1)), ca.horzcat(*lower))
     tf_rep = ca.repmat(tf, 1, m)
     # The mapped outputs are the blocks side by side; their nonzeros, column by column, are
     # exactly those of the block-diagonal matrix.
@@ -363,27 +425,82 @@ def _build(problem, n: int, tau) -> dict:
     Jy = loc["jac"].map(m)(Y[:9, :], tf_rep)  # nc x 10 m
     Jbig = ca.sparsity_cast(Jy, ca.diagcat(*[jac_sp] * m))
     J = ca.mtimes(ca.mtimes(Jbig, A), T)  # rows point-major, like g
+    if g_b:
+        J = ca.vertcat(J, ca.jacobian(ca.vertcat(*g_b), w))
     jac_g = ca.Function("jac_g", [w, ref], [g, J], ["x", "p"], ["g", "jac_g_x"])
     # Hessian of the Lagrangian (the objective tf is linear)
-    lam_g = ca.MX.sym("lam_g", nc * m)
+    n_b = len(lo_b)
+    lam_g = ca.MX.sym("lam_g", nc * m + n_b)
     lam_f = ca.MX.sym("lam_f")
-    H_all, G_all = loc["hess"].map(m)(Y[:9, :], tf_rep, ca.reshape(lam_g, nc, m))  # 10 x 10m, 10 x m
+    lam_pts = lam_g[: nc * m] if n_b else lam_g
+    H_all, G_all = loc["hess"].map(m)(Y[:9, :], tf_rep, ca.reshape(lam_pts, nc, m))  # 10 x 10m, 10 x m
     Hbig = ca.sparsity_cast(H_all, ca.diagcat(*[loc["hess"].sparsity_out(0)] * m))
     Hz = ca.densify(ca.mtimes(ca.mtimes(At, Hbig), A))
     dLdz = ca.mtimes(At, ca.vec(G_all))
     Hw = ca.mtimes([ca.transpose(T), Hz, T])
-    # first-order term through the curvature of the arrival points in tf
+    # first-order term through the curvature of the arrival points in tf (and delta)
     Hw[0, 0] = Hw[0, 0] + ca.dot(dLdz[1:], ddP)
+    if delta is not None:
+        d = n_w - 1
+        cross = ca.dot(dLdz[1:], ca.jacobian(dP, delta))
+        Hw[0, d] = Hw[0, d] + cross
+        Hw[d, 0] = Hw[d, 0] + cross
+        Hw[d, d] = Hw[d, d] + ca.dot(dLdz[1:], ca.jacobian(dPd, delta))
+    if n_b:
+        Hw = Hw + ca.hessian(ca.dot(lam_g[nc * m:], ca.vertcat(*g_b)), w)[0]
     hess_lag = ca.Function("hess_lag", [w, ref, lam_f, lam_g], [ca.triu(Hw)],
                            ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     out["options"] = {"jac_g": jac_g, "hess_lag": hess_lag}
     return out
 
 
+def _boundary_rows(problem, n: int, tf, P, q0, qd0, dqf, delta):
+    """The boundaries' constraint rows beyond the fixed control points, with their bounds.
+
+    * a departure excess bounded in magnitude: |v(0) - v_source|^2 <= vinf_max^2, v(0) from
+      the free P_1 (v = (rho', rho theta', z') / tf at tau = 0 in the cylindrical basis, whose
+      rotation about z leaves the norm alone);
+    * a flyby's bounded arrival excess: vinf_min^2 <= |v(1) - v_target|^2 <= vinf_max^2, the
+      shape's end velocity from the free P_{n-1} against the target's, both in the basis at
+      the target's position, which the shape's end shares;
+    * an orbit arrival with an ephemeris span: the shifted target epoch within it.
+    """
+    import casadi as ca
+
+    from ..units import VU_KM_S
+
+    dep, arr = problem.departure_boundary, problem.arrival_boundary
+    rows, lo, hi = [], [], []
+    if dep.variables:
+        s0 = ca.DM([1.0, q0[0], 1.0])
+        dv = (n * (P[:, 1] - P[:, 0]) / tf - ca.DM(qd0)) * s0
+        rows.append(ca.sumsqr(dv))
+        lo.append(0.0)
+        hi.append((dep.vinf_max_km_s / VU_KM_S) ** 2)
+    if arr.match == "position" and (arr.vinf_min_km_s is not None or arr.vinf_max_km_s is not None):
+        sf = ca.vertcat(1.0, P[0, n], 1.0)
+        dv = (n * (P[:, n] - P[:, n - 1]) - dqf) * sf / tf
+        rows.append(ca.sumsqr(dv))
+        lo.append(((arr.vinf_min_km_s or 0.0) / VU_KM_S) ** 2)
+        hi.append((arr.vinf_max_km_s / VU_KM_S) ** 2 if arr.vinf_max_km_s is not None else math.inf)
+    if delta is not None and arr.epoch_span_tu is not None:
+        rows.append(problem.epoch_tu + tf + arr.shift_tu + delta)
+        lo.append(arr.epoch_span_tu[0])
+        hi.append(arr.epoch_span_tu[1])
+    return rows, np.array(lo, dtype=float), np.array(hi, dtype=float)
+
+
 def _initial_point(nlp, shape: BezierShape, witness) -> np.ndarray:
     """The NLP's variable vector for a shape (and witness controls (m, 4) when used)."""
     n = shape.degree
+    lay = nlp["layout"]
     parts = [[shape.T], shape.P[:, 2:n - 1].ravel(order="F")]
+    if lay["p1"] is not None:
+        parts.append(shape.P[:, 1])
+    if lay["pn1"] is not None:
+        parts.append(shape.P[:, n - 1])
+    if lay["delta"] is not None:
+        parts.append([shape.delta_tu])
     if nlp["witness"]:
         parts.append(np.asarray(witness).ravel())
     return np.concatenate(parts)
@@ -564,7 +681,7 @@ class Bezier:
         nlp = self._nlp(problem, idx)
         if self.scan_start and problem.tf_fixed is None:
             cand = self._scan_start(problem, cand)
-        r0, v0 = problem.departure_state()
+        r0, v0 = _start_state(problem)
         rf, vf = problem.arrival_state(cand.T)
         cubic = guesses.cubic_shape(r0, v0, rf, vf, cand.T, cand.sweep)
         fixed = boundary_points(cubic.q0, cubic.dq0, cubic.qf, cubic.dqf, n)
@@ -574,7 +691,7 @@ class Bezier:
         out = self._run(nlp, max_iter, _initial_point(nlp, guess, witness), ref)
         iterations, solve_s, cpu_s, rounds = out["iterations"], out["solve_s"], out["cpu_s"], 0
         converged, status = out["success"], out["status"]
-        shape = self._shape(nlp, out["x"], ref)
+        shape = self._shape(problem, nlp, out["x"], ref)
         dist = self._distances(problem, shape)
         outrun = bool(converged) and refine_below is not None and shape.T > refine_below
         if outrun and self.adaptive:
@@ -589,17 +706,19 @@ class Bezier:
             new_idx = np.union1d(idx, add)
             new = self._nlp(problem, new_idx)
             pos = np.searchsorted(new_idx, idx)  # where the old points sit in the new set
-            nc = nlp["nc"]
+            nc, ns = nlp["nc"], nlp["layout"]["ns"]
+            lam_old = np.asarray(out["lam_g"]).ravel()
             lam_g = np.zeros((len(new_idx), nc))
-            lam_g[pos] = np.asarray(out["lam_g"]).reshape(len(idx), nc)
+            lam_g[pos] = lam_old[:nc * len(idx)].reshape(len(idx), nc)
+            lam_g = np.concatenate([lam_g.ravel(), lam_old[nc * len(idx):]])  # the boundaries' rows
             x0 = np.asarray(out["x"]).ravel()
             if new["witness"]:
                 wit = self._witness_guess(problem.sail, new, shape)
-                wit[pos] = x0[1 + 3 * (n - 3):].reshape(len(idx), -1)
-                x0 = np.concatenate([x0[:1 + 3 * (n - 3)], wit.ravel()])
+                wit[pos] = x0[ns:].reshape(len(idx), -1)
+                x0 = np.concatenate([x0[:ns], wit.ravel()])
             lam_x = np.zeros(len(x0))
-            lam_x[:1 + 3 * (n - 3)] = np.asarray(out["lam_x"]).ravel()[:1 + 3 * (n - 3)]
-            warm = self._run(new, max_iter, x0, ref, lam_x=lam_x, lam_g=lam_g.ravel(), warm=True)
+            lam_x[:ns] = np.asarray(out["lam_x"]).ravel()[:ns]
+            warm = self._run(new, max_iter, x0, ref, lam_x=lam_x, lam_g=lam_g, warm=True)
             iterations += warm["iterations"]
             solve_s += warm["solve_s"]
             cpu_s += warm["cpu_s"]
@@ -616,7 +735,7 @@ class Bezier:
                           f"points); kept the converged shape of round {rounds - 1}")
                 break
             idx, nlp, out, status = new_idx, new, warm, warm["status"]
-            shape = self._shape(nlp, out["x"], ref)
+            shape = self._shape(problem, nlp, out["x"], ref)
             dist = self._distances(problem, shape)
         return ShapeResult(
             shape=shape, guess=guess, revs=cand.revs, converged=bool(converged), status=str(status),
@@ -638,7 +757,7 @@ class Bezier:
             excess = cache["excess"] = _excess_function(problem.sail) or False
         if excess is False:
             return cand
-        r0, v0 = problem.departure_state()
+        r0, v0 = _start_state(problem)
         lo, hi = problem.tf_bounds
         tau = np.linspace(0.0, 1.0, 41)
         rf0, vf0 = problem.arrival_state(cand.T)
@@ -724,6 +843,8 @@ class Bezier:
             "initial_guess": _path(result.guess, n_seg),
             "control_points": shape.P.tolist(),
         })
+        if shape.boundaries is not None:  # the start's excess and the arrival's shift, verified
+            sol.info["boundaries"] = shape.boundaries
         sol.verify()
         return sol
 
@@ -807,10 +928,13 @@ class Bezier:
                 "status": budget.stopped_status(str(stats.get("return_status", "unknown"))),
                 "iterations": int(stats.get("iter_count", -1))}
 
-    def _shape(self, nlp, x, ref) -> BezierShape:
-        n = self.degree
+    def _shape(self, problem, nlp, x, ref) -> BezierShape:
+        lay = nlp["layout"]
         tf = float(x[0])
-        return BezierShape(np.asarray(nlp["points"](tf, x[1:1 + 3 * (n - 3)], ref)), tf)
+        delta = float(x[lay["delta"]]) if lay["delta"] is not None else 0.0
+        shape = BezierShape(np.asarray(nlp["points"](x[:lay["ns"]], ref)), tf, delta)
+        shape.boundaries = shape_boundaries(problem, shape)
+        return shape
 
     def _distances(self, problem, shape, k: int | None = None) -> np.ndarray:
         """Distance outside S (fraction of a_c r_E / r) at k uniform tau (default the dense
@@ -906,6 +1030,20 @@ def shape_solution(problem, shape, n_seg: int, method: dict, required=None) -> S
     )
 
 
+def shape_boundaries(problem, shape) -> dict:
+    """What a shape's ends come to, as the boundaries record it (``info["boundaries"]``): the
+    departure excess v(0) - v_source, the arrival's shift and excess over the target."""
+    from ..units import TU_S
+
+    dep, arr = problem.departure_boundary, problem.arrival_boundary
+    r, v, _ = shape.cartesian(np.array([0.0, 1.0]))
+    z_dep = v[0] - problem.departure_state()[1] if dep.variables else np.zeros(0)
+    z_arr = np.array([shape.delta_tu]) if arr.variables else np.zeros(0)
+    x_end = np.concatenate([r[-1], v[-1]])
+    return {"departure": dep.values(z_dep),
+            "arrival": arr.values(z_arr, x_end, problem.et0 + shape.T * TU_S)}
+
+
 def _path(shape, n_seg: int) -> dict:
     tau = np.linspace(0.0, 1.0, n_seg + 1)
     r, _, _ = shape.cartesian(tau)
@@ -941,4 +1079,4 @@ def _forced(problem, revs: int) -> guesses.Candidate:
 
 
 __all__ = ["Bezier", "BezierShape", "bernstein", "bernstein_derivative", "boundary_points",
-           "fit_control_points", "shape_solution"]
+           "fit_control_points", "shape_boundaries", "shape_solution", "unsupported"]
