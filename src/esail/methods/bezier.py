@@ -67,6 +67,9 @@ constrain it further, so it can neither become the best shape nor a hybrid rival
 shape (1139 d against 504 d) skips four re-solves, 0.16 s of 0.5 s."""
 BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "quality-function"}
 """IPOPT's barrier update in every Bezier solve unless ``ipopt_options`` say otherwise."""
+PHASE_EDGE = 1e-4
+"""An orbit arrival's solved phase within this fraction of its range from a bound counts as
+on the bound (IPOPT ends within about 1e-8 of it)."""
 REFINE_IPOPT = {"warm_start_init_point": "yes", "mu_init": 1e-3,
                 "warm_start_bound_push": 1e-5, "warm_start_mult_bound_push": 1e-5}
 """IPOPT settings of the warm re-solves after check points were added."""
@@ -687,8 +690,30 @@ class Bezier:
         fixed = boundary_points(cubic.q0, cubic.dq0, cubic.qf, cubic.dqf, n)
         guess = BezierShape(fit_control_points(cubic, n, fixed, nlp["tau"]), cand.T)
         ref = [float(cubic.qf[1]), cand.T, _mean_motion(rf, vf)]
-        witness = self._witness_guess(problem.sail, nlp, guess) if nlp["witness"] else None
-        out = self._run(nlp, max_iter, _initial_point(nlp, guess, witness), ref)
+        res = self._optimise(problem, cand, guess, ref, max_iter, refine_below)
+        wrapped = _wrapped_phase(problem, nlp, res, ref)
+        if wrapped is not None and not budget.current().expired():
+            # The free phase ran into its bound: the same arrival point a target period
+            # earlier (or later) lies inside them, and the solve may go on from there.
+            start, ref_w = wrapped
+            other = self._optimise(problem, cand, guess, ref_w, max_iter, refine_below, start=start)
+            other.status += " (resumed from the phase wrapped by one target period)"
+            keep = other if self.best([res, other]) is other else res
+            keep.iterations = res.iterations + other.iterations
+            keep.solve_time_s = res.solve_time_s + other.solve_time_s
+            keep.solve_cpu_s = res.solve_cpu_s + other.solve_cpu_s
+            res = keep
+        return res
+
+    def _optimise(self, problem, cand, guess, ref, max_iter, refine_below, start=None) -> ShapeResult:
+        """The NLP solve from ``start`` (default: the fitted ``guess``) with unwrapping
+        reference ``ref``, then the adaptive refinement rounds."""
+        n = self.degree
+        idx = self._initial_indices() if self.adaptive else None
+        nlp = self._nlp(problem, idx)
+        first = start if start is not None else guess
+        witness = self._witness_guess(problem.sail, nlp, first) if nlp["witness"] else None
+        out = self._run(nlp, max_iter, _initial_point(nlp, first, witness), ref)
         iterations, solve_s, cpu_s, rounds = out["iterations"], out["solve_s"], out["cpu_s"], 0
         converged, status = out["success"], out["status"]
         shape = self._shape(problem, nlp, out["x"], ref)
@@ -968,6 +993,34 @@ class Bezier:
             out[i, 0] = min(max(kappa, lo), hi)
             out[i, 1:] = sail.d_from_angles(pitch, clock)
         return out
+
+
+def _wrapped_phase(problem, nlp, res, ref):
+    """For an orbit arrival whose solved phase delta sits on a bound: the same shape with
+    delta moved by one target period 2 pi / rate back inside the bounds, and the unwrapping
+    reference moved with it (the target is at the same point of its orbit, so the end points
+    and the revolution count stay); None otherwise. Didymos 2031: the shape ran to the +385 d
+    bound at 569 d flight time, while the direct method's cold guesses found 516 d at -281 d."""
+    at = nlp["layout"]["delta"]
+    if at is None or not res.converged:
+        return None
+    lo, hi = problem.arrival_boundary.variable_bounds()
+    lo, hi = float(lo[0]), float(hi[0])
+    period = 2.0 * math.pi / ref[2]
+    delta = res.shape.delta_tu
+    edge = PHASE_EDGE * (hi - lo)
+    if delta >= hi - edge:
+        moved = delta - period
+    elif delta <= lo + edge:
+        moved = delta + period
+    else:
+        return None
+    moved = min(max(moved, lo + edge), hi - edge)
+    if abs(moved - delta) < 0.5 * period:
+        return None  # the bounds span less than a period: no other phase to go on from
+    start = BezierShape(res.shape.P.copy(), res.shape.T, moved)
+    # the reference line read at the moved epoch gives the azimuth it gave before
+    return start, [ref[0], ref[1] + (moved - delta), ref[2]]
 
 
 def _cubic_points(cubic) -> np.ndarray:

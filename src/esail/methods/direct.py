@@ -267,18 +267,19 @@ class Direct:
         return sol
 
     def solve_shape(self, problem, shape, sweep: float, max_iter=None, extra_options=None,
-                    verify=True) -> Solution:
+                    verify=True, values=None) -> Solution:
         """One NLP solve warm-started from any shape.
 
         ``shape`` needs ``T`` (flight time, TU) and ``cartesian(tau) -> (r, v, a)`` with
         tau = t / T in [0, 1] and r, v, a in canonical units (ECLIPJ2000), as
         :class:`esail.methods.guess.CubicShape` and the Bezier shapes provide; ``sweep`` is its
-        unwrapped azimuth change (rad), which sizes the mesh.
+        unwrapped azimuth change (rad), which sizes the mesh. ``values``: the boundaries'
+        values the shape comes to (as ``info["boundaries"]``), which start their variables.
         """
         n_seg = self.segments or self.segments_for(sweep)
         x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
         return self.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=max_iter,
-                                     extra_options=extra_options, verify=verify)
+                                     extra_options=extra_options, verify=verify, values=values)
 
     def segments_for(self, sweep: float) -> int:
         """Mesh size for an azimuth sweep (rad): ``segments_per_rev`` per revolution."""

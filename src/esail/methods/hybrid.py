@@ -7,6 +7,9 @@ controls and flight time (:meth:`Direct.solve_shape`) and solves the true proble
 the independent verification accepts or not like any direct solution. If the warm start
 fails to verify, the direct method's own cold candidate search runs as a fallback, so the
 hybrid is never less robust than the direct method alone, only (when it helps) faster.
+The shape's departure excess and arrival phase (a bounded v-infinity, an orbit arrival) start
+the direct NLP's own boundary variables. What the shapes cannot pose
+(:func:`esail.methods.bezier.unsupported`) goes straight to the direct method.
 """
 
 from __future__ import annotations
@@ -131,7 +134,14 @@ class Hybrid:
 
         reason = unsupported(problem)
         if reason is not None:
-            # No shape can represent it: the direct method's own path, saying why.
+            # No shape can represent it (max-vinf, a distance limit): the direct method's own
+            # path, saying why. A flyby, an orbit arrival and a departure excess go through
+            # the Bezier stage: measured (2026-12-15, load 6, CPU-s; direct alone -> hybrid,
+            # the same verified optima within 0.06 %) on Mars 2029-02-01 flyby 4.8 -> 0.9,
+            # orbit 7.4 -> 0.5, 3 km/s excess 4.1 -> 0.9; Venus 2029-04-01: flyby not
+            # converged in 2000 iterations -> 2.3 (254.36 d), orbit 9.3 -> 0.8, excess 14.4 ->
+            # 0.9; Didymos 2031-01-01: 9.9 -> 1.6, 11.5 -> 3.2, 11.6 -> 4.3; Dionysus
+            # 2030-01-01: 10.8 -> 1.4, 7.5 -> 0.9, 24.9 -> 15.0 (docs/bezier.md).
             run.stage(f"hybrid: the Bezier shapes cannot pose {reason}; the direct method alone")
             sol = self._cold_direct().solve(problem)
             sol.method = self.to_dict()
@@ -250,7 +260,9 @@ class Hybrid:
 
     def _from_shape(self, problem, result) -> Solution:
         """The direct stage from one Bezier shape (refined when it converges but misses)."""
-        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep)
+        # The shape's departure excess and arrival shift start the direct NLP's own variables.
+        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep,
+                                      values=result.shape.boundaries)
         sol.info.update({"revs": result.revs, "warm_start": "bezier"})
         if sol.converged and not sol.verified and self.direct.segments is None:
             sol = self.direct.refine(problem, sol)  # a mesh too coarse for the transcription error
