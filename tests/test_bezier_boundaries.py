@@ -141,7 +141,27 @@ def test_what_the_shapes_cannot_pose_is_refused_by_name():
     assert unsupported(impactor) == "the objective max-vinf"
     with pytest.raises(UnsupportedProblem, match="objective max-vinf.*--method direct"):
         esail.Bezier().solve(impactor)
-    assert unsupported(_problem(r_min_au=0.9)) == "a distance limit (r_min/r_max)"
+    # The hybrid says why it runs no Bezier stage, for that and for a distance limit.
+    from esail.methods.hybrid import bezier_skipped
+
+    assert "max-vinf" in bezier_skipped(impactor)
+    assert "distance limit" in bezier_skipped(_problem(r_min_au=0.9))
+    assert bezier_skipped(_problem(arrive="orbit")) is None
+
+
+def test_a_distance_limit_is_posed_at_the_check_points_and_measured_between_them(rendezvous_tf):
+    # Limits the free shape already meets (Earth -> Mars stays within 0.985 to 1.546 AU)
+    # change nothing.
+    problem = _problem(r_min_au=0.9, r_max_au=10.0)
+    method, best = _result(problem)
+    assert best.shape.T == pytest.approx(rendezvous_tf, rel=1e-6)
+    assert best.feasibility["max_path_excess_km"] == 0.0
+    # A limit the shape oversteps is measured on the dense grid, in km.
+    tight = _problem(r_max_au=1.5)
+    excess = method._path_excess(tight, best.shape)
+    assert excess.max() == pytest.approx((1.5456 - 1.5) * 1.495978707e8, rel=1e-2)
+    nlp = _build(tight, 12, 40)
+    assert nlp["ubg"][nlp["nc"] - 1] == pytest.approx(1.5**2)  # each point's last row: |r|^2
 
 
 def test_an_orbit_phase_on_its_bound_is_resumed_a_target_period_away():

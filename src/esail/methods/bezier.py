@@ -67,6 +67,10 @@ constrain it further, so it can neither become the best shape nor a hybrid rival
 shape (1139 d against 504 d) skips four re-solves, 0.16 s of 0.5 s."""
 BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "quality-function"}
 """IPOPT's barrier update in every Bezier solve unless ``ipopt_options`` say otherwise."""
+PATH_REFINE_KM = 10.0
+"""Adaptive check points with a distance limit: grid points where the shape oversteps it by
+more than this (km) become check points too (the verification allows 100 km,
+:data:`esail.boundaries.PATH_TOLERANCE_KM`, which a feasible shape must meet)."""
 PHASE_EDGE = 1e-4
 """An orbit arrival's solved phase within this fraction of its range from a bound counts as
 on the bound (IPOPT ends within about 1e-8 of it)."""
@@ -88,15 +92,12 @@ def unsupported(problem) -> str | None:
     one shifts it; a flyby (position matched) frees P_{n-1}, with its optional arrival
     v-infinity bounds one constraint row; an orbit arrival's free phase is one more variable,
     the time shift at which the target is read. Not representable: an objective other than
-    the flight time (the candidates are ranked and pruned by it) and a distance limit (the
-    check points carry the sail's set only)."""
-    missing = []
+    the flight time (the candidates are ranked and pruned by it). A distance limit is a
+    |r|^2 row at each check point, and the dense check adds the points that overstep it."""
     arr = problem.arrival_boundary
     if arr.objective_kind != "min-time":
-        missing.append(f"the objective {arr.objective_kind}")
-    if problem.path_limits.active:
-        missing.append("a distance limit (r_min/r_max)")
-    return " or ".join(missing) if missing else None
+        return f"the objective {arr.objective_kind}"
+    return None
 
 
 # --------------------------------------------------------------------------- Bernstein basis
@@ -243,10 +244,12 @@ def _arrival_cylindrical(arrival, tf, ref, scale=None):
 
 
 @lru_cache(maxsize=8)
-def _local(sail) -> dict:
+def _local(sail, path: bool = False) -> dict:
     """The per-check-point part of the NLP, which depends on the sail alone (cached):
     ``local`` (y, tf, u) -> constraint values, its bounds, and for the witness-free form the
     point's Jacobian and Hessian-of-the-Lagrangian functions. y = (q, q', q''), u the witness.
+    ``path``: one more row, |r|^2 = rho^2 + z^2 (AU^2), for a distance limit (its bounds
+    set by the NLP: :func:`_build`).
 
     * E-sail (free throttle): the required acceleration lies in S, written directly in the
       acceleration (:meth:`esail.sail.ESail.accel_constraints`: three smooth inequalities,
@@ -266,6 +269,8 @@ def _local(sail) -> dict:
         # The same set in the velocity-free frame (see _required_function): same values.
         cons = sail.accel_constraints(*_required_function(sail, "radial")(ys[0:3], ys[3:6], ys[6:9], ts))
         us = ca.SX.sym("u", 0)
+        if path:
+            cons = [*cons, (ys[0] ** 2 + ys[2] ** 2, 0.0, math.inf)]
         exprs = [e for e, _, _ in cons]
         out["u_lo"] = out["u_hi"] = np.zeros(0)
         out["lo"] = np.array([lo for _, lo, _ in cons])
@@ -280,6 +285,8 @@ def _local(sail) -> dict:
     else:
         us = ca.SX.sym("u", 4)
         cons = sail.nlp_constraints(us[0], us[1:4])
+        if path:
+            cons = [*cons, (ys[0] ** 2 + ys[2] ** 2, 0.0, math.inf)]
         exprs = [(a_s - sail.accel_rtn(us[0], us[1:4], r_s)) / sail.ac] + [e for e, _, _ in cons]
         k_lo, k_hi = sail.kappa_bounds
         out["u_lo"] = np.array([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0])
@@ -333,7 +340,8 @@ def _build(problem, n: int, tau) -> dict:
     import casadi as ca
 
     sail = problem.sail
-    loc = _local(sail)
+    limits = problem.path_limits
+    loc = _local(sail, True) if limits.active else _local(sail)
     lay = _layout(problem, n)
     r0, v0 = _start_state(problem)
     q0, qd0 = guesses.cylindrical(r0, v0)
@@ -368,8 +376,11 @@ def _build(problem, n: int, tau) -> dict:
     g_pts = ca.vec(loc["local"].map(m)(Y[:9, :], Y[9, :], U))
     g_b, lo_b, hi_b = _boundary_rows(problem, n, tf, P, q0, qd0, dqf, delta)
     g = ca.vertcat(g_pts, *g_b)
-    lbg = np.concatenate([np.tile(loc["lo"], m), lo_b])
-    ubg = np.concatenate([np.tile(loc["hi"], m), hi_b])
+    lo_pt, hi_pt = loc["lo"].copy(), loc["hi"].copy()
+    if limits.active:  # the last row of each point is |r|^2
+        (lo_pt[-1],), (hi_pt[-1],) = limits.constraint_bounds(1)
+    lbg = np.concatenate([np.tile(lo_pt, m), lo_b])
+    ubg = np.concatenate([np.tile(hi_pt, m), hi_b])
     t_lo, t_hi = problem.tf_bounds
     if problem.tf_fixed is not None:
         t_lo = t_hi = problem.tf_fixed
@@ -718,6 +729,7 @@ class Bezier:
         converged, status = out["success"], out["status"]
         shape = self._shape(problem, nlp, out["x"], ref)
         dist = self._distances(problem, shape)
+        path = self._path_excess(problem, shape)
         outrun = bool(converged) and refine_below is not None and shape.T > refine_below
         if outrun and self.adaptive:
             status = (f"{status}; not refined: {shape.T * TU_DAYS:.1f} d already exceeds a "
@@ -725,6 +737,8 @@ class Bezier:
         while self.adaptive and converged and not outrun and rounds < self.max_rounds \
                 and not budget.current().expired():
             add = _worst_points(dist, self.refine_tol, idx)
+            if path is not None:
+                add = np.union1d(add, _worst_points(path, PATH_REFINE_KM, idx))
             if add.size == 0:
                 break
             rounds += 1
@@ -762,10 +776,11 @@ class Bezier:
             idx, nlp, out, status = new_idx, new, warm, warm["status"]
             shape = self._shape(problem, nlp, out["x"], ref)
             dist = self._distances(problem, shape)
+            path = self._path_excess(problem, shape)
         return ShapeResult(
             shape=shape, guess=guess, revs=cand.revs, converged=bool(converged), status=str(status),
             iterations=int(iterations), solve_time_s=solve_s, solve_cpu_s=cpu_s,
-            feasibility=self._feasibility_dict(problem, shape, dist, len(nlp["tau"]), rounds),
+            feasibility=self._feasibility_dict(problem, shape, dist, len(nlp["tau"]), rounds, path),
             outrun=outrun,
         )
 
@@ -809,9 +824,24 @@ class Bezier:
         """
         k = points or DENSE_FACTOR * self.check_points + 1
         dist = self._distances(problem, shape, k)
-        return self._feasibility_dict(problem, shape, dist, None, None)
+        return self._feasibility_dict(problem, shape, dist, None, None, self._path_excess(problem, shape, k))
 
-    def _feasibility_dict(self, problem, shape, dist, enforced, rounds) -> dict:
+    def _path_excess(self, problem, shape, k: int | None = None):
+        """How far (km) the shape oversteps the distance limits at k uniform tau (default the
+        dense grid), or None without limits."""
+        limits = problem.path_limits
+        if not limits.active:
+            return None
+        from ..units import AU_KM
+
+        k = k or DENSE_FACTOR * self.check_points + 1
+        q, _, _ = shape.coords(np.linspace(0.0, 1.0, k))
+        r = np.hypot(q[0], q[2])
+        lo = limits.r_min_au if limits.r_min_au is not None else 0.0
+        hi = limits.r_max_au if limits.r_max_au is not None else math.inf
+        return np.maximum(0.0, np.maximum(lo - r, r - hi)) * AU_KM
+
+    def _feasibility_dict(self, problem, shape, dist, enforced, rounds, path=None) -> dict:
         sail = problem.sail
         k = len(dist)
         tau = np.linspace(0.0, 1.0, k)
@@ -830,6 +860,11 @@ class Bezier:
         }
         if rounds is not None:
             out["refinement_rounds"] = int(rounds)
+        if path is not None:
+            from ..boundaries import PATH_TOLERANCE_KM
+
+            out["max_path_excess_km"] = float(np.max(path))
+            out["feasible"] = out["feasible"] and out["max_path_excess_km"] <= PATH_TOLERANCE_KM
         return out
 
     def to_solution(self, problem, result: ShapeResult, segments: int | None = None) -> Solution:
@@ -852,6 +887,10 @@ class Bezier:
                 f"IPOPT status {result.status}, its thrust leaving the attainable set by "
                 f"{f['max_violation']:.3g} of a_c r_E/r; a larger --ac, a longer --max-days or "
                 f"another --revs may help")
+        elif not f["feasible"] and f["max_violation"] <= f["tolerance"]:
+            sol.solver_status = (
+                f"infeasible shape: it oversteps the distance limit by {f['max_path_excess_km']:.0f} km "
+                f"between check points")
         elif not f["feasible"]:
             sol.solver_status = (
                 f"infeasible shape: the required acceleration leaves the attainable set by "

@@ -130,23 +130,14 @@ class Hybrid:
             sol.info["bezier"] = None
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
-        from .bezier import unsupported
-
-        reason = unsupported(problem)
-        if reason is not None:
-            # No shape can represent it (max-vinf, a distance limit): the direct method's own
-            # path, saying why. A flyby, an orbit arrival and a departure excess go through
-            # the Bezier stage: measured (2026-12-15, load 6, CPU-s; direct alone -> hybrid,
-            # the same verified optima within 0.06 %) on Mars 2029-02-01 flyby 4.8 -> 0.9,
-            # orbit 7.4 -> 0.5, 3 km/s excess 4.1 -> 0.9; Venus 2029-04-01: flyby not
-            # converged in 2000 iterations -> 2.3 (254.36 d), orbit 9.3 -> 0.8, excess 14.4 ->
-            # 0.9; Didymos 2031-01-01: 9.9 -> 1.6, 11.5 -> 3.2, 11.6 -> 4.3; Dionysus
-            # 2030-01-01: 10.8 -> 1.4, 7.5 -> 0.9, 24.9 -> 15.0 (docs/bezier.md).
-            run.stage(f"hybrid: the Bezier shapes cannot pose {reason}; the direct method alone")
+        skipped = bezier_skipped(problem)
+        if skipped is not None:
+            # The direct method's own path, saying why.
+            run.stage(f"hybrid: {skipped}; the direct method alone")
             sol = self._cold_direct().solve(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
-            sol.info["bezier_skipped"] = f"the Bezier method cannot pose {reason}"
+            sol.info["bezier_skipped"] = skipped
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         shape_problem = throttle.free_throttle(problem)
@@ -271,6 +262,33 @@ class Hybrid:
         return sol
 
 
+def bezier_skipped(problem) -> str | None:
+    """Why the hybrid runs no Bezier stage for ``problem`` (None: it runs one).
+
+    * What the shapes cannot pose (:func:`esail.methods.bezier.unsupported`: max-vinf).
+    * A distance limit: the Bezier method poses it (a |r|^2 row per check point) but found
+      no feasible shape where it binds, so the stage only costs time before the direct
+      stage starts from an infeasible shape (2026-12-15: Earth -> Mars 2029-02-01 with
+      r_max 1.45 AU, four candidates, 420 to 500 iterations each, 4.4 CPU-s; Earth -> Venus
+      2029-04-01 with r_min 0.722 AU, likewise 4.4 CPU-s).
+
+    A flyby, an orbit arrival and a departure excess go through the Bezier stage: measured
+    (2026-12-15, load 6, whole-solve CPU-s, direct alone -> hybrid, the same verified optima
+    within 0.06 %) Mars 2029-02-01 flyby 4.8 -> 0.9, orbit 7.4 -> 0.5, 3 km/s excess 4.1 ->
+    0.9; Venus 2029-04-01 flyby not converged in 2000 iterations -> 2.3 (254.36 d), orbit
+    9.3 -> 0.8, excess 14.4 -> 0.9; Didymos 2031-01-01 9.9 -> 1.6, 11.5 -> 3.2, 11.6 -> 4.3;
+    Dionysus 2030-01-01 10.8 -> 1.4, 7.5 -> 0.9, 24.9 -> 15.0 (docs/bezier.md)."""
+    from .bezier import unsupported
+
+    reason = unsupported(problem)
+    if reason is not None:
+        return f"the Bezier shapes cannot pose {reason}"
+    if problem.path_limits.active:
+        return ("a distance limit (r_min/r_max) skips the Bezier stage: it found no feasible "
+                "shape where the limit binds")
+    return None
+
+
 def _rivals(results, best, margin: float) -> list:
     """Shapes of other revolution counts (per count its feasible one, else its shortest)
     whose flight time is below the best shape's times (1 + margin): the Bezier ranking cannot
@@ -300,4 +318,4 @@ def _stopped_short(sol: Solution) -> bool:
     return (not sol.converged) and sol.solver_status.startswith(throttle.STOPPED_SHORT)
 
 
-__all__ = ["Hybrid"]
+__all__ = ["Hybrid", "bezier_skipped"]
