@@ -10,6 +10,9 @@ What this implementation does that the study did not:
 
 * **True rendezvous.** The target's state (and its unwrapped azimuth) is a CasADi function of
   tf inside the NLP, as in the direct method, so P_{n-1}, P_n move with the arrival epoch.
+* **The boundaries read, not the problem's class** (:func:`_layout`): a departure excess
+  frees P_1 (or shifts it), a flyby frees P_{n-1}, an orbit arrival adds its phase; each adds
+  variables and rows only when its boundary needs them (docs/bezier.md, "Boundary kinds").
 * **Exact membership in S at the check points.** Each check point carries a witness control
   (kappa, d) in the sail's own singularity-free form, with the sail's own NLP constraints
   (:meth:`esail.sail.SailModel.nlp_constraints`), and the required acceleration must *equal*
@@ -719,7 +722,6 @@ class Bezier:
     def _optimise(self, problem, cand, guess, ref, max_iter, refine_below, start=None) -> ShapeResult:
         """The NLP solve from ``start`` (default: the fitted ``guess``) with unwrapping
         reference ``ref``, then the adaptive refinement rounds."""
-        n = self.degree
         idx = self._initial_indices() if self.adaptive else None
         nlp = self._nlp(problem, idx)
         first = start if start is not None else guess
