@@ -7,6 +7,9 @@ controls and flight time (:meth:`Direct.solve_shape`) and solves the true proble
 the independent verification accepts or not like any direct solution. If the warm start
 fails to verify, the direct method's own cold candidate search runs as a fallback, so the
 hybrid is never less robust than the direct method alone, only (when it helps) faster.
+The shape's departure excess and arrival phase (a bounded v-infinity, an orbit arrival) start
+the direct NLP's own boundary variables. What the shapes cannot pose
+(:func:`esail.methods.bezier.unsupported`) goes straight to the direct method.
 """
 
 from __future__ import annotations
@@ -128,22 +131,22 @@ class Hybrid:
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         from . import limits
-        from .bezier import unsupported
 
         if limits.applies(problem):
-            # From this method's answer without the limits (methods/limits.py).
+            # From this method's answer without the limits (methods/limits.py): the Bezier
+            # shapes found none where a limit binds (bezier_skipped), the free transfer is theirs.
             sol = limits.solve(self, self._cold_direct(), problem)
             sol.method = self.to_dict()
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
-        reason = unsupported(problem)
-        if reason is not None:
-            # No shape can represent it: the direct method's own path, saying why.
-            run.stage(f"hybrid: the Bezier shapes cannot pose {reason}; the direct method alone")
+        skipped = bezier_skipped(problem)
+        if skipped is not None:
+            # The direct method's own path, saying why.
+            run.stage(f"hybrid: {skipped}; the direct method alone")
             sol = self._cold_direct().solve(problem)
             sol.method = self.to_dict()
             sol.info["bezier"] = None
-            sol.info["bezier_skipped"] = f"the Bezier method cannot pose {reason}"
+            sol.info["bezier_skipped"] = skipped
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         shape_problem = throttle.free_throttle(problem)
@@ -257,13 +260,42 @@ class Hybrid:
 
     def _from_shape(self, problem, result) -> Solution:
         """The direct stage from one Bezier shape (refined when it converges but misses)."""
-        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep)
+        # The shape's departure excess and arrival shift start the direct NLP's own variables.
+        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep,
+                                      values=result.shape.boundaries)
         sol.info.update({"revs": result.revs, "warm_start": "bezier"})
         if sol.converged and not sol.verified and self.direct.segments is None:
             sol = self.direct.refine(problem, sol)  # a mesh too coarse for the transcription error
             sol.info["warm_start"] = "bezier"
         sol.info["bezier_tf_days"] = result.shape.T * TU_DAYS
         return sol
+
+
+def bezier_skipped(problem) -> str | None:
+    """Why the hybrid runs no Bezier stage for ``problem`` (None: it runs one).
+
+    * What the shapes cannot pose (:func:`esail.methods.bezier.unsupported`: max-vinf).
+    * A distance limit: the Bezier method poses it (a |r|^2 row per check point) but found
+      no feasible shape where it binds, so the stage only costs time before the direct
+      stage starts from an infeasible shape (2026-12-15: Earth -> Mars 2029-02-01 with
+      r_max 1.45 AU, four candidates, 420 to 500 iterations each, 4.4 CPU-s; Earth -> Venus
+      2029-04-01 with r_min 0.722 AU, likewise 4.4 CPU-s).
+
+    A flyby, an orbit arrival and a departure excess go through the Bezier stage: measured
+    (2026-12-15, load 6, whole-solve CPU-s, direct alone -> hybrid, the same verified optima
+    within 0.06 %) Mars 2029-02-01 flyby 4.8 -> 0.9, orbit 7.4 -> 0.5, 3 km/s excess 4.1 ->
+    0.9; Venus 2029-04-01 flyby not converged in 2000 iterations -> 2.3 (254.36 d), orbit
+    9.3 -> 0.8, excess 14.4 -> 0.9; Didymos 2031-01-01 9.9 -> 1.6, 11.5 -> 3.2, 11.6 -> 4.3;
+    Dionysus 2030-01-01 10.8 -> 1.4, 7.5 -> 0.9, 24.9 -> 15.0 (docs/bezier.md)."""
+    from .bezier import unsupported
+
+    reason = unsupported(problem)
+    if reason is not None:
+        return f"the Bezier shapes cannot pose {reason}"
+    if problem.path_limits.active:
+        return ("a distance limit (r_min/r_max) skips the Bezier stage: it found no feasible "
+                "shape where the limit binds")
+    return None
 
 
 def _rivals(results, best, margin: float) -> list:
@@ -295,4 +327,4 @@ def _stopped_short(sol: Solution) -> bool:
     return (not sol.converged) and sol.solver_status.startswith(throttle.STOPPED_SHORT)
 
 
-__all__ = ["Hybrid"]
+__all__ = ["Hybrid", "bezier_skipped"]
