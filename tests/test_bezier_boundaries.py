@@ -161,7 +161,8 @@ def test_a_distance_limit_is_posed_at_the_check_points_and_measured_between_them
     excess = method._path_excess(tight, best.shape)
     assert excess.max() == pytest.approx((1.5456 - 1.5) * 1.495978707e8, rel=1e-2)
     nlp = _build(tight, 12, 40)
-    assert nlp["ubg"][nlp["nc"] - 1] == pytest.approx(1.5**2)  # each point's last row: |r|^2
+    # Each point's last row: |r|^2, esail.boundaries.PATH_MARGIN_KM (1000 km) inside the limit.
+    assert nlp["ubg"][nlp["nc"] - 1] == pytest.approx((1.5 - 1000.0 / 1.495978707e8) ** 2, rel=1e-12)
 
 
 def test_an_orbit_phase_on_its_bound_is_resumed_a_target_period_away():

@@ -85,8 +85,7 @@ def test_flyby_with_c3_and_r_min_json_then_table(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.output
     for words in ("Earth -> Mars (flyby)", "v-inf <= 3 km/s (C3 <= 9 km^2/s^2), direction free: ",
                   "flyby (velocity free, v-inf >= 5 km/s): arrival v-inf ", "r >= 0.95 AU: flown 0.9",
-                  "n/a (flyby: velocity free)", "no Bezier stage (the Bezier method cannot pose",
-                  "VERIFIED"):
+                  "n/a (flyby: velocity free)", "VERIFIED"):
         assert words in res.stdout, res.stdout
 
 

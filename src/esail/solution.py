@@ -132,6 +132,11 @@ class Solution:
         vel = v.get("velocity_miss_m_s")
         failed = [k[:-3].replace("_", " ") for k, ok in v.items() if k.endswith("_ok") and not ok
                   and k != "arrival_ok"]
+        from .verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+
+        if (v.get("arrival_ok") is False and v.get("position_miss_km", math.inf) <= POSITION_TOLERANCE_KM
+                and (vel is None or vel <= VELOCITY_TOLERANCE_M_S)):
+            failed.append("arrival v-infinity bound")  # (the misses are within tolerance)
         return (f"converged but FAILED verification (miss {v['position_miss_km']:.3g} km"
                 + (f", {vel:.3g} m/s" if vel is not None else "")
                 + f", control violation {v['max_control_violation']:.2g}"
