@@ -1,39 +1,31 @@
-"""Direct transcription: Legendre-Gauss collocation on a Sundman-regularised mesh, CasADi + IPOPT.
+"""The direct method: its constants and :class:`Direct`, which searches the revolution-count
+candidates, solves from shapes, guesses, earlier solutions and NLP points, refines meshes that
+do not verify and retries stalled solves with other barrier settings (:func:`_best_attempt`),
+and turns the NLP's answer into a Solution (:func:`_to_solution`).
 
-Why this transcription (see docs/direct.md for the measurements):
-
-* The independent variable is s in [0, 1] with dt/ds = c r^1.5 (c a decision variable), so
-  nodes are spread by orbital angle rather than by time: a time-uniform mesh starves the fast
-  inner arcs of multi-revolution spirals.
-* Each of N segments carries ``degree`` Legendre-Gauss collocation states (order 2 * degree);
-  node states [r, v, t] and the collocation defects are NLP constraints.
-* Controls are constant per segment in the RTN frame, in the singularity-free form
-  a = kappa A (3/4 r_hat + 1/4 d), |d| <= 1 (MODEL.md section 3): no trigonometry, no
-  singularity at zero pitch or zero thrust.
-* The target's ephemeris is evaluated at the arrival epoch t0 + t(1) inside the NLP: a full
-  6-state rendezvous.
-* IPOPT gets exact first and second derivatives from CasADi.
+The NLP is :mod:`~esail.methods.direct.transcription`, its warm starts
+:mod:`~esail.methods.direct.warmstart`, the IPOPT instances :mod:`~esail.methods.direct.solvers`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
-import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .. import budget
-from ..errors import InputError
-from ..solution import Solution
-from ..units import TU_DAYS, TU_S
-from . import guess as guesses
-from . import ipopt
+from ... import budget
+from ...errors import InputError
+from ...solution import Solution
+from ...units import TU_DAYS, TU_S
+from .. import guess as guesses
+from .. import ipopt
+from .solvers import _solver
+from .transcription import NX, _ends, _layout, boundary_layout, lift, unlift, uses_lifted_controls
+from .warmstart import _carried_values, _guess_from_shape, _guess_from_solution
 
-NX = 7  # r (3), v (3), t
 MAX_SEGMENTS = 5000
 BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "loqo"}
 """IPOPT's barrier update in every direct solve unless ``ipopt_options`` say otherwise."""
@@ -129,12 +121,12 @@ class Direct:
             return budget.settle(self._solve(problem))
 
     def _solve(self, problem) -> Solution:
-        from . import limits
+        from .. import limits
 
         if limits.applies(problem):
             return limits.solve(self, self, problem)
         if self.revs is None and self.segments is None:
-            from . import continuation  # thrust-dominated far targets (docs/direct.md)
+            from .. import continuation  # thrust-dominated far targets (docs/direct.md)
 
             if continuation.applies(problem):
                 sol = continuation.solve(self, problem)
@@ -212,7 +204,7 @@ class Direct:
         """
         from dataclasses import replace
 
-        from ..verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+        from ...verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
 
         history = list(sol.info.get("mesh_refinements", []))
         run = budget.current()
@@ -448,362 +440,6 @@ def _summary(sol: Solution, **extra) -> dict:
             "position_miss_km": v.get("position_miss_km"), "velocity_miss_m_s": v.get("velocity_miss_m_s")}
 
 
-def _s_to_tau(shape):
-    """Map s in [0, 1] (Sundman variable) to tau = t / T along a shape, and the constant c."""
-    tau = np.linspace(0.0, 1.0, 4001)
-    r, _, _ = shape.cartesian(tau)
-    dsdtau = np.linalg.norm(r, axis=1) ** -1.5
-    s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdtau[1:] + dsdtau[:-1]) * np.diff(tau))])
-    total = s[-1]
-    # dt/ds = c r^1.5 with t = T tau and ds/dtau = r^-1.5 / total  =>  c = T total
-    return (lambda sq: np.interp(sq, s / total, tau)), shape.T * total
-
-
-def collocation_points(degree: int) -> np.ndarray:
-    """Legendre-Gauss points on (0, 1), preceded by 0."""
-    return np.concatenate([[0.0], 0.5 * (np.polynomial.legendre.leggauss(degree)[0] + 1.0)])
-
-
-def _guess_from_shape(sail, shape, n_seg, degree):
-    """States at every mesh point (nodes and collocation points), controls, Sundman constant."""
-    to_tau, c = _s_to_tau(shape)
-    tau_c = collocation_points(degree)
-    s_all = (np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg
-    s_all = np.concatenate([s_all, [1.0]])  # (d+1) points per segment, then the final node
-    tau_all = to_tau(s_all)
-    r, v, _ = shape.cartesian(tau_all)
-    x = np.column_stack([r, v, tau_all * shape.T])
-    tau_mid = to_tau((np.arange(n_seg) + 0.5) / n_seg)
-    rm, vm, am = shape.cartesian(tau_mid)
-    from ..dynamics import gravity, inertial_to_rtn
-
-    u = np.zeros((n_seg, 4))
-    lo, hi = sail.kappa_bounds
-    for k in range(n_seg):
-        need = am[k] - gravity(rm[k])
-        rnk = float(np.linalg.norm(rm[k]))
-        kappa, pitch, clock = sail.controls_from_accel(inertial_to_rtn(need, rm[k], vm[k]), rnk)
-        u[k, 0] = min(max(kappa, lo), hi)
-        u[k, 1:] = sail.d_from_angles(pitch, clock)
-    return x, u, c
-
-
-def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
-    """Mesh-point states, controls and Sundman constant interpolated from a solution.
-
-    Node times are interpolated in the Sundman variable s with their known slope
-    dt/ds = c r^1.5, and states in time by cubic Hermite splines whose slopes are the
-    node velocities and accelerations, so the guess is close to dynamically consistent.
-    A direct solution's nodes sit at uniform s; other solutions get s by integrating
-    ds/dt = r^-1.5 / c along their nodes.
-    """
-    from scipy.interpolate import CubicHermiteSpline
-
-    from ..dynamics import gravity, rtn_to_inertial
-
-    t = np.asarray(previous.t_nodes, dtype=float)
-    x = np.asarray(previous.x_nodes, dtype=float)
-    n_prev = len(previous.kappa)
-    rn = np.linalg.norm(x[:, :3], axis=1)
-    if "sundman_c" in previous.info and previous.method.get("name") == "direct":
-        c = float(previous.info["sundman_c"])
-        s = np.linspace(0.0, 1.0, n_prev + 1)
-    else:
-        dsdt = rn ** -1.5
-        s = np.concatenate([[0.0], np.cumsum(0.5 * (dsdt[1:] + dsdt[:-1]) * np.diff(t))])
-        c = t[-1] / s[-1]
-        s = s / s[-1]
-    sail = previous.problem.sail
-    if previous.kappa_raw is not None and previous.d_raw is not None:
-        u_prev = np.column_stack([previous.kappa_raw, previous.d_raw])
-    else:
-        u_prev = np.array([[k, *sail.d_from_angles(p, q)] for k, p, q in
-                           zip(previous.kappa, previous.pitch, previous.clock)])
-    seg = np.minimum(np.arange(n_prev + 1), n_prev - 1)
-    acc = np.array([gravity(x[i, :3]) + rtn_to_inertial(
-        np.asarray(sail.accel_rtn(u_prev[k, 0], u_prev[k, 1:], rn[i])), x[i, :3], x[i, 3:])
-        for i, k in enumerate(seg)])
-    n_seg = n_seg or n_prev
-    tau_c = collocation_points(degree)
-    s_all = np.concatenate([((np.arange(n_seg)[:, None] + tau_c[None, :]).ravel() / n_seg), [1.0]])
-    t_all = CubicHermiteSpline(s, t, c * rn**1.5)(s_all)
-    t_all = np.clip(t_all, 0.0, t[-1])
-    r_all = CubicHermiteSpline(t, x[:, :3], x[:, 3:])(t_all)
-    v_all = CubicHermiteSpline(t, x[:, 3:], acc)(t_all)
-    xs = np.column_stack([r_all, v_all, t_all])
-    s_mid_prev = 0.5 * (s[1:] + s[:-1])
-    s_mid = (np.arange(n_seg) + 0.5) / n_seg
-    idx = np.clip(np.searchsorted(s_mid_prev, s_mid), 0, n_prev - 1)
-    return xs, u_prev[idx].copy(), c
-
-
-def _nlp_key(problem, fit_key, n_seg: int, degree: int, lifted: bool, graph: str) -> tuple:
-    """Everything :func:`_symbolic`'s expressions depend on."""
-    free_departure = problem.depart_offset_bounds is not None
-    return (fit_key, _sail_key(problem.sail), n_seg, degree, free_departure, problem.tf_fixed is None,
-            uses_lifted_controls(problem, lifted), graph, problem.boundary_structure(),
-            problem.departure_fixed_by_bounds)
-
-
-def _ends(problem):
-    """The departure and arrival boundaries, in the order their variables and constraints
-    follow the transcription's own; the departure's are left out when its node is fixed by
-    bounds (:attr:`esail.problem._Leg.departure_fixed_by_bounds`)."""
-    ends = [] if problem.departure_fixed_by_bounds else [problem.departure_boundary]
-    return ends + [problem.arrival_boundary]
-
-
-def boundary_layout(problem) -> tuple:
-    """The sizes of the boundaries' variable and constraint blocks, and of the path limit's
-    rows (a warm start's exact point, multipliers included, must match them)."""
-    ends = tuple((end.side, end.variables, len(end.constraint_bounds()[0])) for end in _ends(problem))
-    return ends + ((("path", 0, 1),) if problem.path_limits.active else ())
-
-
-def _carried_values(previous: Solution, problem) -> dict | None:
-    """The boundary values of ``previous`` that mean the same in ``problem``: its departure
-    excess, and its arrival shift when both arrive at the same source (a continuation stage on
-    a circular orbit says nothing about where on the target's orbit to arrive). None: the
-    point's own variables are kept (as before boundaries had values: Earth -> Jupiter's
-    circle-to-orbit restart then takes the iterations it always took)."""
-    values = dict(previous.info.get("boundaries") or {})
-    if not values:
-        return None
-    from ..boundaries import source_key
-
-    if source_key(previous.problem.arrival_boundary.source) != source_key(problem.arrival_boundary.source):
-        return None
-    return values
-
-
-def _layout(layout, free_departure: bool = False) -> tuple:
-    """A layout as read back from JSON (lists) or absent (a point written before boundaries
-    had their own blocks: a zero-excess departure, a rendezvous arrival), comparable."""
-    if not layout:
-        return (("departure", 0, 6),) * bool(free_departure) + (("arrival", 0, 6),)
-    return tuple((str(side), int(n), int(rows)) for side, n, rows in layout)
-
-
-def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True,
-              graph: str = "sx") -> dict:
-    """The NLP's expressions; ``ephemerides`` = (arrival, departure) from ``epoch_functions``.
-
-    Variables, in order: for each segment its start node and ``degree`` collocation states
-    (7 each), then the final node; the controls (kappa, d) of each segment; the Sundman c;
-    with a free departure, the departure shift (TU). The parameter is the departure epoch in
-    TU past J2000, so one NLP (and one IPOPT instance, :func:`_solver`) serves every
-    departure date whose ephemeris fits it shares (a launch window, a survey). Boundary
-    states, flight-time bounds and the departure window are variable bounds, not expressions.
-
-    ``graph``: "sx" inlines every segment into one SX graph (fastest per IPOPT iteration);
-    "mx" maps one SX segment function over the mesh, which CasADi differentiates once, so the
-    IPOPT instance builds in a fraction of the time (Earth -> Mars, 30 segments: 0.1 s against
-    0.4 s) at some cost per iteration (0.45 s against 0.33 s for 41 iterations).
-    """
-    import casadi as ca
-
-    from ..dynamics import rtn_to_inertial, state_derivative
-
-    sail = problem.sail
-    arrival, departure = ephemerides
-    free_departure = problem.depart_offset_bounds is not None
-    tau = collocation_points(degree)
-    # Lagrange basis on tau: derivative matrix at the collocation points and end weights.
-    C = np.zeros((degree + 1, degree + 1))
-    D = np.zeros(degree + 1)
-    for j in range(degree + 1):
-        poly = np.poly1d([1.0])
-        for r in range(degree + 1):
-            if r != j:
-                poly *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
-        D[j] = poly(1.0)
-        dpoly = np.polyder(poly)
-        for r in range(degree + 1):
-            C[j, r] = dpoly(tau[r])
-    h = 1.0 / n_seg
-
-    xs = ca.SX.sym("x", NX)
-    us = ca.SX.sym("u", 4)
-    cs = ca.SX.sym("c")
-    r, v = xs[:3], xs[3:6]
-    rn = ca.norm_2(r)
-    accel = sail.accel_rtn_lifted if uses_lifted_controls(problem, lifted) else sail.accel_rtn
-    acc = rtn_to_inertial(accel(us[0], us[1:4], rn), r, v)
-    rd, vd = state_derivative(r, v, acc)
-    wgt = cs * rn**1.5
-    f = ca.Function("f", [xs, us, cs], [ca.vertcat(rd * wgt, vd * wgt, wgt)])
-
-    n_pts = n_seg * (degree + 1) + 1
-    sym = ca.MX.sym if graph == "mx" else ca.SX.sym
-    W = sym("X", NX, n_pts)
-    U = sym("U", 4, n_seg)
-    Cs = sym("c")
-    epoch = sym("epoch")  # departure epoch (the first guess, if free), TU past J2000
-    cons = _control_constraints(problem, us[0], us[1:4], lifted)
-    gfun = ca.Function("control_set", [us], [ca.vertcat(*[e for e, _, _ in cons])])
-    # One segment's defects: collocation at each point, then continuity with the next node.
-    Ps = ca.SX.sym("P", NX, degree + 1)
-    xn = ca.SX.sym("xn", NX)
-    seg = [sum(C[r_, j] * Ps[:, r_] for r_ in range(degree + 1)) - h * f(Ps[:, j], us, cs)
-           for j in range(1, degree + 1)]
-    seg.append(sum(D[r_] * Ps[:, r_] for r_ in range(degree + 1)) - xn)
-    segment = ca.Function("segment", [ca.vec(Ps), us, cs, xn], [ca.vertcat(*seg)])
-    starts = ca.reshape(W[:, : n_seg * (degree + 1)], NX * (degree + 1), n_seg)
-    ends = W[:, degree + 1:: degree + 1]
-    if graph == "mx":  # mapped: CasADi differentiates the segment once
-        eqs = [ca.vec(segment.map(n_seg)(starts, U, ca.repmat(Cs, 1, n_seg), ends))]
-        gset = [ca.vec(gfun.map(n_seg)(U))]
-    else:  # inlined into one SX graph
-        eqs = [segment(starts[:, k], U[:, k], Cs, ends[:, k]) for k in range(n_seg)]
-        gset = [gfun(U[:, k]) for k in range(n_seg)]
-    tf = W[6, n_pts - 1]
-    T0 = sym("t0")  # departure-epoch shift from the epoch parameter, TU (free departure only)
-    t_dep = epoch + T0 if free_departure else epoch
-    # The boundaries own their rows and variables (esail.boundaries): departure, then arrival.
-    terminal, extra, objective = [], [], None
-    for end in _ends(problem):
-        z = sym(f"z_{end.side}", end.variables)
-        if end.side == "departure":
-            terminal += end.constraints(W[:6, 0], t_dep, departure, z)
-        else:
-            terminal += end.constraints(W[:6, n_pts - 1], t_dep + tf, arrival, z)
-            objective = end.objective(W[:6, n_pts - 1], t_dep + tf, arrival, z)
-        extra.append(z)
-    if problem.path_limits.active:
-        terminal += problem.path_limits.constraints(W[:3, :])
-    g = ca.vertcat(*eqs, *gset, *terminal)
-    w = ca.vertcat(ca.vec(W), ca.vec(U), Cs)
-    if free_departure:
-        w = ca.vertcat(w, T0)
-    w = ca.vertcat(w, *extra)
-    if objective is None:
-        objective = tf if problem.tf_fixed is None else 0 * tf
-    return {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
-
-
-def _bounds(problem, n_seg: int, degree: int, lifted: bool = True) -> dict:
-    """Variable and constraint bounds of :func:`_symbolic`'s NLP for ``problem``."""
-    sail = problem.sail
-    n_pts = n_seg * (degree + 1) + 1
-    cons = _control_constraints(problem, *_placeholder_controls(), lifted)
-    shift = problem.depart_offset_bounds
-    n_dyn = NX * degree * n_seg + NX * n_seg
-    ends = _ends(problem)
-    rows = [end.constraint_bounds() for end in ends]
-    if problem.path_limits.active:
-        rows.append(problem.path_limits.constraint_bounds(n_pts))
-    lbg = np.concatenate([np.zeros(n_dyn), np.tile([lo for _, lo, _ in cons], n_seg), *[lo for lo, _ in rows]])
-    ubg = np.concatenate([np.zeros(n_dyn), np.tile([hi for _, _, hi in cons], n_seg), *[hi for _, hi in rows]])
-
-    t_lo, t_hi = problem.tf_bounds
-    xlo = np.tile([-60.0] * 3 + [-5.0] * 3 + [0.0], (n_pts, 1))
-    xhi = np.tile([60.0] * 3 + [5.0] * 3 + [t_hi], (n_pts, 1))
-    if problem.departure_fixed_by_bounds:
-        r0, v0 = problem.departure_state()
-        xlo[0] = xhi[0] = np.concatenate([r0, v0, [0.0]])
-    else:
-        xlo[0, 6] = xhi[0, 6] = 0.0
-    xlo[-1, 6] = t_lo
-    if problem.tf_fixed is not None:
-        xlo[-1, 6] = xhi[-1, 6] = problem.tf_fixed
-    k_lo, k_hi = sail.kappa_bounds
-    ulo = np.tile([k_lo, -1.0 if uses_lifted_controls(problem, lifted) else sail.d_lower_bound_radial(), -1.0, -1.0],
-                  (n_seg, 1))
-    uhi = np.tile([k_hi, 1.0, 1.0, 1.0], (n_seg, 1))
-    lbx = np.concatenate([xlo.ravel(), ulo.ravel(), [1e-4]])
-    ubx = np.concatenate([xhi.ravel(), uhi.ravel(), [1e4]])
-    if shift is not None:
-        lbx = np.append(lbx, shift[0])
-        ubx = np.append(ubx, shift[1])
-    for end in ends:
-        lo, hi = end.variable_bounds()
-        lbx, ubx = np.concatenate([lbx, lo]), np.concatenate([ubx, hi])
-    return {"lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg, "p": problem.epoch_tu, "n_pts": n_pts}
-
-
-def uses_lifted_controls(problem, allowed: bool = True) -> bool:
-    """Whether the NLP's controls are (kappa, w = kappa d) rather than (kappa, d).
-
-    The lifted form makes the acceleration linear in the controls and the attainable set a
-    convex cone: IPOPT then needs Hessian regularisation in far fewer iterations (Earth ->
-    Mars on 120 segments: 47 of 107 iterations against 161 of 163, 3.9 against 7.1 CPU-s;
-    Didymos' first guess 3.9 against 10.0 CPU-s, the same optimum). It applies where the sail
-    has such a form (the E-sail with a free throttle) and the flight time is free: its smooth
-    cone keeps kappa >= 1e-5 (a pure coast of 250 d becomes 4e-6 longer; with 1e-6 Earth -> Mars
-    on 60 segments did not converge), and a fixed-time problem may need exact coasting.
-    """
-    return bool(allowed and problem.sail.lifted and problem.tf_fixed is None)
-
-
-def _control_constraints(problem, kappa, d, lifted: bool = True):
-    """The attainable set in the NLP's control form."""
-    sail = problem.sail
-    if uses_lifted_controls(problem, lifted):
-        return sail.nlp_constraints_lifted(kappa, d)
-    return sail.nlp_constraints(kappa, d)
-
-
-def lift(problem, u: np.ndarray, lifted: bool = True) -> np.ndarray:
-    """Controls (kappa, d) per row -> the NLP's form."""
-    if not uses_lifted_controls(problem, lifted):
-        return u
-    return np.column_stack([u[:, 0], u[:, :1] * u[:, 1:]])
-
-
-def unlift(problem, u: np.ndarray, lifted: bool = True) -> np.ndarray:
-    """The NLP's controls per row -> (kappa, d), |d| <= 1 even where an unconverged iterate
-    has |w| > kappa (its acceleration is then projected onto S, like any such control)."""
-    if not uses_lifted_controls(problem, lifted):
-        return u
-    scale = np.maximum(np.maximum(u[:, :1], np.linalg.norm(u[:, 1:], axis=1, keepdims=True)), 1e-300)
-    return np.column_stack([u[:, 0], u[:, 1:] / scale])
-
-
-def _placeholder_controls():
-    import casadi as ca
-
-    u = ca.SX.sym("u", 4)
-    return u[0], u[1:4]
-
-
-def _sail_key(sail) -> tuple:
-    return (type(sail).__name__, *sorted(sail.to_dict().items()))
-
-
-SOLVER_CACHE_SIZE = 6
-"""IPOPT instances kept per thread (see :func:`_solver`)."""
-_SOLVERS: "OrderedDict[tuple, object]" = OrderedDict()
-_SOLVERS_LOCK = threading.Lock()
-
-
-def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, graph: str = "sx"):
-    """An IPOPT instance (``casadi.nlpsol``) for the NLP of ``problem``, its iteration
-    monitor (:func:`esail.budget.iteration_monitor`) and its bounds.
-
-    Building one (CasADi derives the exact Hessian's expressions) costs about as much as
-    solving Earth -> Mars, so instances are kept, least recently used first out, and reused
-    by every later problem with the same NLP (the same ephemeris fits, sail, mesh and IPOPT
-    options): the candidates of one solve, the dates of a launch window, a survey's cases.
-    """
-    import casadi as ca
-
-    fit_key, *ephemerides = problem.epoch_functions()
-    # An instance is not re-entrant: each thread gets its own.
-    key = (_nlp_key(problem, fit_key, n_seg, degree, lifted, graph), tuple(sorted((k, repr(v)) for k, v in opts.items())),
-           threading.get_ident())
-    with _SOLVERS_LOCK:
-        entry = _SOLVERS.pop(key, None)
-    if entry is None:
-        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)["nlp"]
-        monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
-        entry = (ca.nlpsol("direct", "ipopt", nlp, {**opts, "iteration_callback": monitor}), monitor)
-    with _SOLVERS_LOCK:
-        while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
-            _SOLVERS.popitem(last=False)
-        _SOLVERS[key] = entry
-    return (*entry, _bounds(problem, n_seg, degree, lifted))
-
-
 def _to_solution(problem, method, X, U, stats, build_s, solve_s) -> Solution:
     sail = problem.sail
     n_seg = U.shape[0]
@@ -851,6 +487,3 @@ def _best_attempt(settings, own_label, iter_cap: int, stall_iter: int, method_fo
         best.info["restarts"] = tried
         best.iterations = spent
     return best
-
-
-__all__ = ["Direct"]
