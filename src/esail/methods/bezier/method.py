@@ -609,5 +609,3 @@ def _forced(problem, revs: int) -> guesses.Candidate:
     from ..direct import Direct
 
     return Direct(revs=revs)._forced(problem, problem.sail)
-
-

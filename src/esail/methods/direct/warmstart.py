@@ -110,4 +110,3 @@ def _carried_values(previous: Solution, problem) -> dict | None:
     if source_key(previous.problem.arrival_boundary.source) != source_key(problem.arrival_boundary.source):
         return None
     return values
-
