@@ -234,9 +234,6 @@ class Rendezvous(_Leg):
         if self.arrive != "flyby" and (self.vinf_arrive_min_km_s is not None or self.vinf_arrive_max_km_s is not None):
             raise InputError("vinf_arrive_min_km_s / vinf_arrive_max_km_s (--vinf-arrive-min/-max) bound a "
                              "flyby's arrival speed: use them with arrive='flyby' (--arrive flyby).")
-        if self.objective == "max-vinf" and self.max_days is None:
-            raise InputError("objective (--objective) = 'max-vinf' maximises the arrival speed within a "
-                             "flight-time bound: give max_days (--max-days) too.")
         self.departure_boundary = Departure(self.dep_body, self.vinf_depart_km_s or 0.0,
                                             self.vinf_depart_vector_km_s)
         shift_bounds = None
@@ -251,6 +248,9 @@ class Rendezvous(_Leg):
             epoch_span_tu=((start + EPHEMERIS_MARGIN_DAYS * DAY_S) / TU_S, (end - EPHEMERIS_MARGIN_DAYS * DAY_S) / TU_S)
             if shift_bounds is not None else None)
         self.path_limits = PathLimits(self.r_min_au, self.r_max_au)
+        if self.objective == "max-vinf" and self.max_days is None:
+            raise InputError("objective (--objective) = 'max-vinf' maximises the arrival speed within a "
+                             "flight-time bound: give max_days (--max-days) too.")
 
     def _resolve_bodies(self):
         from .ephemeris import get_body
