@@ -107,9 +107,13 @@ class _Leg:
         """This problem without its distance limits (the start of :mod:`esail.methods.limits`)."""
         from .boundaries import PathLimits
 
+        return self.with_path_limits(PathLimits(), stage=f"{self.label()}, without the distance limits")
+
+    def with_path_limits(self, limits, stage: str | None = None):
+        """This problem with other distance limits (``stage`` describes it)."""
         view = copy.copy(self)
-        view.path_limits = PathLimits()
-        view.stage = f"{self.label()}, without the distance limits"
+        view.path_limits = limits
+        view.stage = stage
         return view
 
     def _reach_span(self):
