@@ -13,7 +13,13 @@ The grid:
   (Latin-square) design, so every variant meets every target and every year;
 * point-to-point orbit problems (canonical states): circular to eccentric, inclination
   changes, multi-revolution spirals outward and inward, and hyperbolic and degenerate inputs
-  that must be refused (exit 2) or solved.
+  that must be refused (exit 2) or solved;
+* the mission kinds of issue 13, each a family named by its first word: ``flyby`` (arrive on
+  the target's position, ``--arrive flyby``), ``orbit`` (its orbit, the phase free, ``--arrive
+  orbit``), ``vinf2`` (leave with up to 2 km/s of excess, ``--vinf-depart 2``), ``rmin`` (stay
+  outside a distance from the Sun the free rendezvous crosses, ``--r-min-au``) and ``impact``
+  (the largest arrival speed within a flight time, ``--arrive flyby --objective max-vinf
+  --max-days D``), over a subset of targets, dates and sails (``boundary_cases``).
 
 Each case is classed: ``verified`` (exit 0), ``refused`` (exit 2: the tool said why),
 ``gave-up`` (exit 1 after the time budget), ``not-converged`` (exit 1), ``unverified``
@@ -24,7 +30,11 @@ that are not refused, every failure with its class and message, p50/p95/max wall
 
     .venv/bin/python bench/grid.py [--workers 2] [--step-months 6] [--limit N]
                                    [--seed S] [--store bench/out/grid.sqlite] [--fresh]
-                                   [--only SUBSTR] [--report]
+                                   [--only SUBSTR] [--report] [--via cli|api]
+
+``--only "flyby |orbit |vinf2 |rmin |impact "`` runs the mission kinds alone. ``--via api`` runs each case in a fresh process through the Python API instead
+(``esail.solve(Rendezvous(..., **keywords))``, the keywords the CLI flags map onto, the same
+budget, exit codes and classes): for code whose CLI does not have a case's flags yet.
 
 ``--seed S`` gives the held-out grid: the same targets and sail variants, each departure on a
 random day within its step (the first-of-the-month grid is the one failures were studied on).
@@ -88,6 +98,80 @@ def rendezvous_cases(step_months: int, seed: int | None = None) -> list[dict]:
                 args += ["--sail", kind]
             cases.append({"name": name, "args": args, "expect": "solve"})
     return cases
+
+
+# The mission kinds (issue 13) over a subset: each family's targets meet two departure years of
+# the grid's (the years rotate by target) and a rotating sail. A family's CLI flags map 1:1 onto
+# Rendezvous keywords (``api``), so ``--via api`` poses the same problem.
+BOUNDARY_TARGETS = ["mercury", "venus", "mars", "jupiter", "didymos", "dionysus"]
+BOUNDARY_VARIANTS = [(1.0, "free", "esail"), (0.5, "free", "esail"), (2.0, "free", "esail"),
+                     (1.0, "free", "photon"), (1.0, "on", "esail"), (2.0, "on", "photon")]
+# r_min: targets whose perihelion is outside 0.9 AU; the free rendezvous to Didymos (2029-02-01,
+# E-sail 1 mm/s^2) dips to 0.77 AU and to Mars (2030-06-01) to 0.82 AU, so 0.9 AU binds on
+# some of them (measured 2026-12-15).
+RMIN_TARGETS = {"mars": 0.9, "jupiter": 0.9, "didymos": 0.9, "dionysus": 0.9, "eros": 0.9, "psyche": 0.9}
+# max-vinf: a flight-time bound above the min-time flyby's (measured at 1 mm/s^2: Mars 281-510 d,
+# Venus 279-319 d, Didymos 357-497 d, Dionysus 575 d over 2029-2031) so every case is feasible.
+IMPACT_DAYS = {"venus": 450, "mars": 650, "didymos": 700, "dionysus": 800}
+FAMILIES = {
+    "flyby": (BOUNDARY_TARGETS, lambda t: (["--arrive", "flyby"], {"arrive": "flyby"})),
+    "orbit": (BOUNDARY_TARGETS, lambda t: (["--arrive", "orbit"], {"arrive": "orbit"})),
+    "vinf2": (BOUNDARY_TARGETS, lambda t: (["--vinf-depart", "2"], {"vinf_depart_km_s": 2.0})),
+    "rmin": (list(RMIN_TARGETS), lambda t: (["--r-min-au", f"{RMIN_TARGETS[t]:g}"], {"r_min_au": RMIN_TARGETS[t]})),
+    "impact": (list(IMPACT_DAYS), lambda t: (
+        ["--arrive", "flyby", "--objective", "max-vinf", "--max-days", f"{IMPACT_DAYS[t]:g}"],
+        {"arrive": "flyby", "objective": "max-vinf", "max_days": float(IMPACT_DAYS[t])})),
+}
+
+
+def boundary_cases(seed: int | None = None) -> list[dict]:
+    """The issue-13 families: 12 cases each (8 for ``impact``), 56 in all."""
+    years = dates(12, None if seed is None else random.Random(seed + 13))
+    cases = []
+    for f, (family, (targets, flags)) in enumerate(FAMILIES.items()):
+        for i, target in enumerate(targets):
+            for j in (0, 3):
+                date = years[(i + j) % len(years)]
+                ac, throttle, kind = BOUNDARY_VARIANTS[(f + i * 2 + j // 3) % len(BOUNDARY_VARIANTS)]
+                extra, keywords = flags(target)
+                name = f"{family} earth>{target} {date} {kind} ac={ac:g} throttle={throttle}"
+                args = ["transfer", "earth", target, "--depart", date, "--ac", f"{ac:g}",
+                        "--throttle", throttle, *(["--sail", kind] if kind != "esail" else []), *extra]
+                api = {"target": target, "depart": date, "sail": {"kind": kind, "ac_mm_s2": ac,
+                       "throttle": throttle}, **keywords}
+                cases.append({"name": name, "args": args, "api": api, "expect": "solve"})
+    return cases
+
+
+def run_api(spec: str, max_time: float) -> int:
+    """One case through the Python API, as ``esail transfer`` would answer it: the same exit
+    codes (0 verified, 1 not converged or gave up, 2 refused, 3 not verified), an ``error:``
+    line on stderr and the flight time as JSON on stdout."""
+    import esail
+    from esail.errors import InputError
+    from esail.sail import make_sail
+
+    data = json.loads(spec)
+    sail = data.pop("sail")
+    try:
+        problem = esail.Rendezvous(sail=make_sail(sail.pop("kind"), **sail), **data)
+        sol = esail.solve(problem, max_time_s=max_time)
+    except InputError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+    ends = sol.info.get("boundaries") or {}
+    print(json.dumps({"tf_days": sol.tf_days, "verified": sol.verified, "status": sol.solver_status,
+                      "arrival_vinf_km_s": (ends.get("arrival") or {}).get("vinf_speed_km_s"),
+                      "departure_vinf_km_s": (ends.get("departure") or {}).get("vinf_speed_km_s")}))
+    if not sol.converged:
+        status = sol.solver_status
+        reason = status if status.startswith(("infeasible", "no feasible", "gave up")) else f"the solver did not converge: {status}"
+        sys.stderr.write(f"error: {reason}\n")
+        return 1
+    if not sol.verified:
+        sys.stderr.write(f"error: {sol.verdict()}\n")
+        return 3
+    return 0
 
 
 def _circular(r: float, inc_deg: float = 0.0, phase_deg: float = 0.0):
@@ -159,7 +243,7 @@ def classify(rc: int, stdout: str, stderr: str) -> tuple[str, str]:
     return "crash", f"exit {rc}: {last}"
 
 
-def run_case(case: dict, max_time: float, workdir: str) -> dict:
+def run_case(case: dict, max_time: float, workdir: str, via: str = "cli") -> dict:
     args = list(case.get("args", []))
     if "problem" in case:
         path = Path(workdir) / (str(abs(hash(case["name"]))) + ".json")
@@ -169,6 +253,9 @@ def run_case(case: dict, max_time: float, workdir: str) -> dict:
     if max_time is not None:
         cmd += ["--max-time", f"{max_time:g}"]
     max_time = DEFAULT_MAX_TIME_S if max_time is None else max_time
+    if via == "api" and "api" in case:
+        cmd = [sys.executable, str(Path(__file__).resolve()), "--run-api", json.dumps(case["api"]),
+               "--max-time", f"{max_time:g}"]
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=max_time + 60,
@@ -185,7 +272,8 @@ def run_case(case: dict, max_time: float, workdir: str) -> dict:
     expect = case["expect"]
     correct = (cls == "verified" and expect in ("solve", "either")) or (cls == "refused" and expect in ("refuse", "either"))
     return {"name": case["name"], "class": cls, "message": message[:300], "wall_s": wall,
-            "tf_days": tf, "expect": expect, "correct": int(correct), "command": " ".join(cmd[2:])}
+            "tf_days": tf, "expect": expect, "correct": int(correct),
+            "command": " ".join(cmd[2:]) if cmd[:2] == ESAIL else "api " + " ".join(cmd[3:])}
 
 
 def open_store(path: Path, fresh: bool) -> sqlite3.Connection:
@@ -230,21 +318,27 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=None,
                     help="each case's --max-time, s (default: esail's own, as a user runs it)")
     ap.add_argument("--limit", type=int, default=None, help="run only the first N cases (after --only)")
-    ap.add_argument("--only", default=None, help="run only cases whose name contains this")
+    ap.add_argument("--only", default=None,
+                    help="run only cases whose name contains this (or one of A|B|...: 'flyby |orbit ')")
     ap.add_argument("--seed", type=int, default=None,
                     help="held-out grid: each departure moved to a random day within its step")
     ap.add_argument("--store", default=None, help="default bench/out/grid.sqlite (grid-seedS.sqlite with --seed)")
     ap.add_argument("--fresh", action="store_true", help="forget stored results")
     ap.add_argument("--report", action="store_true", help="print the stored results only")
+    ap.add_argument("--via", choices=("cli", "api"), default="cli",
+                    help="run the mission-kind cases through the CLI (default) or the Python API")
+    ap.add_argument("--run-api", default=None, help=argparse.SUPPRESS)  # one case (--via api's child)
     args = ap.parse_args()
+    if args.run_api is not None:
+        sys.exit(run_api(args.run_api, DEFAULT_MAX_TIME_S if args.max_time is None else args.max_time))
 
     if args.store is None:
         args.store = str(HERE / "out" / ("grid.sqlite" if args.seed is None else f"grid-seed{args.seed}.sqlite"))
-    cases = rendezvous_cases(args.step_months, args.seed) + point_cases()
+    cases = rendezvous_cases(args.step_months, args.seed) + point_cases() + boundary_cases(args.seed)
     # A fixed shuffle: a run stopped part-way (or --limit) still samples every target and kind.
     random.Random(0).shuffle(cases)
     if args.only:
-        cases = [c for c in cases if args.only in c["name"]]
+        cases = [c for c in cases if any(part in c["name"] for part in args.only.split("|"))]
     if args.limit:
         cases = cases[: args.limit]
     db = open_store(Path(args.store), args.fresh)
@@ -256,7 +350,7 @@ def main() -> None:
     t0 = time.perf_counter()
     if not args.report and todo:
         with tempfile.TemporaryDirectory() as workdir, ThreadPoolExecutor(args.workers) as pool:
-            futures = [pool.submit(run_case, c, args.max_time, workdir) for c in todo]
+            futures = [pool.submit(run_case, c, args.max_time, workdir, args.via) for c in todo]
             for n, fut in enumerate(as_completed(futures), 1):
                 r = fut.result()
                 db.execute("INSERT OR REPLACE INTO results VALUES (?,?,?,?,?,?,?,?)",
