@@ -377,7 +377,9 @@ class Direct:
                                        for end in ends]])
         else:
             w0 = np.concatenate([w0, boundary_guess])
-        start = {} if multipliers is None else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]}
+        # (Multipliers of another constraint layout are dropped: an orbit arrival's epoch-limit row.)
+        start = ({} if multipliers is None or np.size(multipliers[1]) != np.size(nlp["lbg"])
+                 else {"lam_x0": multipliers[0], "lam_g0": multipliers[1]})
         build_s = time.perf_counter() - t_build
         t_solve = time.perf_counter()
         res = budget.call_solver(solver, monitor, nlp, x0=w0, p=nlp["p"], lbx=nlp["lbx"], ubx=nlp["ubx"],
