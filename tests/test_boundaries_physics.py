@@ -229,6 +229,9 @@ def test_grid_path_limits_the_free_flight_meets(solve, target, depart, r_min):
 @pytest.mark.parametrize("target, depart, days", [("venus", "2029-02-01", (300.0, 350.0, 450.0)),
                                                   ("didymos", "2030-06-01", (400.0, 500.0, 700.0))])
 def test_grid_max_vinf_grows_with_the_flight_time_bound(solve, target, depart, days):
+    # Measured 2026-12-15: Venus 11.44 km/s within 300 and 350 d (both flying 280.79 d: the bound
+    # inactive), 20.07 within 450 d; Didymos 21.56 km/s within 400, 500 and 700 d alike (357.60 d,
+    # the min-time flyby 356.90 d at 21.50): local maxima near the min-time flyby, the bound unused.
     flyby = solve(target, depart, arrive="flyby")
     last = arrival(flyby)["vinf_speed_km_s"]
     for d in days:
