@@ -163,17 +163,12 @@ def test_max_vinf_flyby_is_at_least_the_min_time_flyby_and_grows_with_the_bound(
 # E-sail 1 mm/s^2 unless named; departures spread over three synodic phases.
 GRID = [("mars", "2030-06-01"), ("mars", "2031-10-01"), ("venus", "2029-02-01"), ("venus", "2030-06-01"),
         ("didymos", "2029-02-01"), ("didymos", "2030-06-01"), ("dionysus", "2031-10-01")]
-# Measured 2026-12-15 (esail.solve, no budget): the rendezvous verifies (683.09 d, 12 s), the
-# flyby had not finished after 400 s. A finding for the lead, not a physics failure.
-MERCURY = pytest.param("mercury", "2029-02-01", marks=pytest.mark.xfail(
-    reason="Earth -> Mercury 2029-02-01 flyby: not done in 400 s (the rendezvous: 683.09 d in 12 s)"))
-# The hybrid cannot pose a departure excess with its Bezier shapes, so the direct method starts
-# from its own guesses and lands on a slower family: 955.49 d with 1 km/s and 918.90 d with 2
-# km/s against 862.67 d with none (measured 2026-12-15). The zero-excess optimum is feasible
-# for both; the direct method warm-started from it gives 850.72 d with 1 km/s.
-DIDYMOS_2029 = pytest.param("didymos", "2029-02-01", marks=pytest.mark.xfail(strict=True, reason=(
-    "hybrid with a departure excess: 955.49 d at 1 km/s > 862.67 d at 0 (a slower local optimum "
-    "from the direct method's cold guesses; warm-started from the zero-excess optimum: 850.72 d)")))
+# Both once failed (2026-12-15), while the hybrid could not pose these kinds with its Bezier
+# shapes and the direct method started from its own guesses: the Mercury 2029 flyby had not
+# finished after 400 s, and Didymos 2029 with a 1 km/s excess landed on a slower family
+# (955.49 d against 862.67 d with none). With the Bezier stage for flybys, orbits and a
+# departure excess both pass (36 s for the three).
+MERCURY = ("mercury", "2029-02-01")
 PHOTON = ("photon", 1.0)
 
 
@@ -192,7 +187,7 @@ EXCESS_LADDER = (0.0, 1.0, 2.0, 4.0)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("target, depart", [MARS, *(DIDYMOS_2029 if c == DIDYMOS_2029.values else c for c in GRID)])
+@pytest.mark.parametrize("target, depart", [MARS, *GRID])
 def test_grid_departure_excess_never_slows_the_flight(solve, target, depart):
     _excess_ladder(solve, target, depart, EXCESS_LADDER)
 
