@@ -12,3 +12,18 @@ from hypothesis import settings
 # Timings on a loaded 2-core CI machine are not what these properties test.
 settings.register_profile("esail", deadline=None, max_examples=100)
 settings.load_profile("esail")
+
+
+def assert_structured_derivatives_match(nlp, w0, ref, lam):
+    """A Bezier NLP's assembled Jacobian and Hessian of the Lagrangian (``nlp["options"]``)
+    equal CasADi's own at the point ``w0`` with parameters ``ref`` and multipliers ``lam``."""
+    import casadi as ca
+    import numpy as np
+
+    x, p, g = nlp["nlp"]["x"], nlp["nlp"]["p"], nlp["nlp"]["g"]
+    J_auto = np.asarray(ca.Function("j", [x, p], [ca.jacobian(g, x)])(w0, ref))
+    J_mine = np.asarray(nlp["options"]["jac_g"](w0, ref)[1])
+    np.testing.assert_allclose(J_mine, J_auto, rtol=1e-10, atol=1e-10 * np.abs(J_auto).max())
+    H_auto = np.asarray(ca.Function("h", [x, p], [ca.triu(ca.hessian(ca.dot(ca.DM(lam), g), x)[0])])(w0, ref))
+    H_mine = np.asarray(nlp["options"]["hess_lag"](w0, ref, 1.0, lam))
+    np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())

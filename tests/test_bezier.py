@@ -15,7 +15,7 @@ from esail.problem import Rendezvous
 from esail.sail import ESail
 from esail.units import TU_DAYS
 
-from conftest import ONE_KM_AU, ONE_MM_S_VU
+from conftest import assert_structured_derivatives_match, ONE_KM_AU, ONE_MM_S_VU
 
 taus = st.floats(0.0, 1.0, allow_nan=False)
 degrees = st.integers(1, 30)
@@ -145,21 +145,14 @@ def test_acceleration_constraints_on_the_boundary_and_off_it():
 
 # ------------------------------------------------------------------ the NLP
 def test_structured_derivatives_equal_casadis_own():
-    import casadi as ca
-
     problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
     nlp = _build(problem, 7, 15)
-    x, p, g = nlp["nlp"]["x"], nlp["nlp"]["p"], nlp["nlp"]["g"]
+    x, g = nlp["nlp"]["x"], nlp["nlp"]["g"]
     rng = np.random.default_rng(3)
     w0 = np.concatenate([[8.7], 1.0 + 0.3 * rng.normal(size=x.numel() - 1)])
     ref = [3.0, 8.7, 0.5]
     lam = rng.normal(size=g.numel())
-    J_auto = np.asarray(ca.Function("j", [x, p], [ca.jacobian(g, x)])(w0, ref))
-    J_mine = np.asarray(nlp["options"]["jac_g"](w0, ref)[1])
-    np.testing.assert_allclose(J_mine, J_auto, rtol=1e-10, atol=1e-10 * np.abs(J_auto).max())
-    H_auto = np.asarray(ca.Function("h", [x, p], [ca.triu(ca.hessian(ca.dot(ca.DM(lam), g), x)[0])])(w0, ref))
-    H_mine = np.asarray(nlp["options"]["hess_lag"](w0, ref, 1.0, lam))
-    np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())
+    assert_structured_derivatives_match(nlp, w0, ref, lam)
 
 
 @given(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9), st.floats(0.4, 3.0), st.floats(2.0, 30.0),

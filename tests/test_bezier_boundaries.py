@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import esail
-from conftest import ONE_KM_AU, ONE_M_S_VU
+from conftest import assert_structured_derivatives_match, ONE_KM_AU, ONE_M_S_VU
 from esail import ESail, Rendezvous
 from esail.methods.bezier import UnsupportedProblem, _build, unsupported
 from esail.units import TU_S, VU_KM_S
@@ -113,11 +113,9 @@ def test_a_given_departure_excess_shifts_the_start_velocity():
                                        ({"vinf_depart_km_s": 3.0}, 3),
                                        ({"arrive": "flyby", "vinf_arrive_min_km_s": 4.0}, 3)])
 def test_structured_derivatives_equal_casadis_own_for_every_boundary_kind(kw, added):
-    import casadi as ca
-
     n = 7
     nlp = _build(_problem(**kw), n, 15)
-    x, p, g = nlp["nlp"]["x"], nlp["nlp"]["p"], nlp["nlp"]["g"]
+    x, g = nlp["nlp"]["x"], nlp["nlp"]["g"]
     assert x.numel() == 1 + 3 * (n - 3) + added
     rng = np.random.default_rng(5)
     w0 = np.concatenate([[8.7], 1.0 + 0.3 * rng.normal(size=x.numel() - 1)])
@@ -125,12 +123,7 @@ def test_structured_derivatives_equal_casadis_own_for_every_boundary_kind(kw, ad
         w0[nlp["layout"]["delta"]] = 0.4
     ref = [3.0, 8.7, 0.5]
     lam = rng.normal(size=g.numel())
-    J_auto = np.asarray(ca.Function("j", [x, p], [ca.jacobian(g, x)])(w0, ref))
-    J_mine = np.asarray(nlp["options"]["jac_g"](w0, ref)[1])
-    np.testing.assert_allclose(J_mine, J_auto, rtol=1e-10, atol=1e-10 * np.abs(J_auto).max())
-    H_auto = np.asarray(ca.Function("h", [x, p], [ca.triu(ca.hessian(ca.dot(ca.DM(lam), g), x)[0])])(w0, ref))
-    H_mine = np.asarray(nlp["options"]["hess_lag"](w0, ref, 1.0, lam))
-    np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())
+    assert_structured_derivatives_match(nlp, w0, ref, lam)
 
 
 def test_what_the_shapes_cannot_pose_is_refused_by_name():
