@@ -40,7 +40,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .errors import InputError
-from .units import AU_KM, TU_S, VU_KM_S
+from .units import AU_KM, TU_DAYS, TU_S, VU_KM_S
 
 VINF_TOLERANCE_M_S = 1.0
 """Slack of a verified v-infinity bound (m/s): IPOPT meets the bound to its constraint
@@ -415,7 +415,7 @@ class Arrival:
         out = {}
         if self.variables:
             out["shift_tu"] = self.shift_tu + float(np.asarray(z, dtype=float)[0])
-            out["shift_days"] = out["shift_tu"] * TU_S / 86400.0
+            out["shift_days"] = out["shift_tu"] * TU_DAYS
         elif self.shift_tu:
             out["shift_tu"] = self.shift_tu
         if x_end is not None and et_arr is not None:
@@ -518,15 +518,20 @@ class PathLimits:
         hi = (self.r_max_au - margin) ** 2 if self.r_max_au is not None else math.inf
         return np.full(n, lo), np.full(n, hi)
 
+    def holds(self, radii_au, slack_au: float = 0.0) -> np.ndarray:
+        """Whether each distance (AU) lies within the limits, widened by ``slack_au``."""
+        r = np.asarray(radii_au, dtype=float)
+        ok = np.ones(r.shape, dtype=bool)
+        if self.r_min_au is not None:
+            ok &= r >= self.r_min_au - slack_au
+        if self.r_max_au is not None:
+            ok &= r <= self.r_max_au + slack_au
+        return ok
+
     def check(self, radii_au) -> dict:
         r = np.asarray(radii_au, dtype=float)
-        slack = PATH_TOLERANCE_KM / AU_KM
-        ok = True
-        if self.r_min_au is not None:
-            ok = ok and float(r.min()) >= self.r_min_au - slack
-        if self.r_max_au is not None:
-            ok = ok and float(r.max()) <= self.r_max_au + slack
-        return {"min_r_au": float(r.min()), "max_r_au": float(r.max()), "path_ok": bool(ok)}
+        ok = bool(np.all(self.holds(r, PATH_TOLERANCE_KM / AU_KM)))
+        return {"min_r_au": float(r.min()), "max_r_au": float(r.max()), "path_ok": ok}
 
     def to_dict(self) -> dict:
         return {"r_min_au": self.r_min_au, "r_max_au": self.r_max_au}

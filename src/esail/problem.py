@@ -545,16 +545,17 @@ def check_path_limits(problem) -> None:
     limits = problem.path_limits
     if not limits.active:
         return
-    lo = limits.r_min_au if limits.r_min_au is not None else 0.0
-    hi = limits.r_max_au if limits.r_max_au is not None else math.inf
-    slack = 100.0 / 149_597_870.7  # the verification's position tolerance (100 km), in AU
+    from .boundaries import PATH_TOLERANCE_KM
+    from .units import AU_KM
+
+    slack = PATH_TOLERANCE_KM / AU_KM  # the verification's slack
     what = (f"r_min_au (--r-min-au) = {limits.r_min_au}" if limits.r_max_au is None else
             f"r_max_au (--r-max-au) = {limits.r_max_au}" if limits.r_min_au is None else
             f"r_min_au, r_max_au = {limits.r_min_au}, {limits.r_max_au}")
     d_lo, d_hi = problem.departure_span()
     ets = np.linspace(d_lo, d_hi, 50) if d_hi > d_lo else np.array([d_lo])
     r_dep = np.linalg.norm(np.reshape(problem.departure_boundary.source.state(ets)[0], (-1, 3)), axis=1)
-    if not np.any((r_dep >= lo - slack) & (r_dep <= hi + slack)):
+    if not np.any(limits.holds(r_dep, slack)):
         raise InputError(f"{what}: the departure lies at {r_dep.min():.4f} AU from the Sun"
                          + (f" (to {r_dep.max():.4f} AU over the departure window)" if r_dep.size > 1 else "")
                          + ", outside the limits; every trajectory starts there. Widen the limits.")
@@ -567,7 +568,7 @@ def check_path_limits(problem) -> None:
     start, end = source.span
     ets = np.clip(d_lo + np.linspace(t_lo + s_lo, t_hi + s_hi, 800) * TU_S, start, end)
     r_arr = np.linalg.norm(np.reshape(source.state(ets)[0], (-1, 3)), axis=1)
-    if not np.any((r_arr >= lo - slack) & (r_arr <= hi + slack)):
+    if not np.any(limits.holds(r_arr, slack)):
         raise InputError(f"{what}: the arrival's target lies between {r_arr.min():.4f} and "
                          f"{r_arr.max():.4f} AU from the Sun at every arrival the flight-time bound "
                          "allows, outside the limits; every trajectory ends there. Widen the limits.")

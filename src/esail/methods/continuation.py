@@ -161,10 +161,9 @@ def _circle(problem):
 def _stage_label(view, sol) -> str:
     """A stage by what it reached (a free shift at its optimum)."""
     circle = _circle(view)
-    if circle is not None:
-        shift = _shift(sol) if sol.converged else view.arrival_boundary.shift_tu
-        return f"circular orbit R = {circle.R:.3f} AU, phase shift {shift:.3f} TU"
     shift = _shift(sol) if sol.converged else view.arrival_boundary.shift_tu
+    if circle is not None:
+        return f"circular orbit R = {circle.R:.3f} AU, phase shift {shift:.3f} TU"
     return f"{view.arrival_boundary.source.name} {shift * TU_DAYS:.1f} d later"
 
 

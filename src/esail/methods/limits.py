@@ -72,9 +72,7 @@ def _keeps(limits, r) -> bool:
     """Whether the position ``r`` (AU) lies inside ``limits``."""
     import numpy as np
 
-    d = float(np.linalg.norm(r))
-    return ((limits.r_min_au is None or d >= limits.r_min_au)
-            and (limits.r_max_au is None or d <= limits.r_max_au))
+    return bool(limits.holds(float(np.linalg.norm(r))))
 
 
 def _done(sol, tried, how: str):
