@@ -170,6 +170,11 @@ class _Leg:
                 self.path_limits.active)
 
 
+def _is_ephemeris(value) -> bool:
+    """A body given as an ephemeris object (:class:`esail.ephemeris.base.Ephemeris`), not a name."""
+    return not isinstance(value, str) and callable(getattr(value, "state", None)) and hasattr(value, "span")
+
+
 def _clip(span, limits):
     return max(span[0], limits[0]), min(span[1], limits[1])
 
@@ -259,10 +264,15 @@ class Rendezvous(_Leg):
     def _resolve_bodies(self):
         from .ephemeris import get_body
 
-        if not isinstance(self.departure, str) or not self.departure.strip():
+        if _is_ephemeris(self.departure):  # (a mission's leg from a body defined by a file)
+            self.dep_body = self.departure
+        elif not isinstance(self.departure, str) or not self.departure.strip():
             raise InputError(f"departure (DEPARTURE) = {self.departure!r}: give a body name such as 'earth'.")
-        self.dep_body = get_body(self.departure)
-        if self.elements is not None:
+        else:
+            self.dep_body = get_body(self.departure)
+        if _is_ephemeris(self.target):
+            self.tgt_body = self.target
+        elif self.elements is not None:
             from .ephemeris.elements import check_label, load_elements_file
 
             if self.kernel is not None:
@@ -368,8 +378,8 @@ class Rendezvous(_Leg):
     def to_dict(self) -> dict:
         return {
             "kind": self.kind,
-            "departure": self.departure,
-            "target": self.target,
+            "departure": getattr(self.departure, "name", self.departure),
+            "target": getattr(self.target, "name", self.target),
             "depart_tdb": et_to_iso(self.et0),
             "depart_et": self.et0,
             "max_days": self.max_days,

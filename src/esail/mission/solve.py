@@ -1,0 +1,271 @@
+"""Solving a mission: the legs flown one after another (:func:`solve_chain`, the warm start and
+the comparison), then all legs at once in the joint NLP (:func:`solve_joint`), from the chain.
+
+The chain flies each leg with the single-leg method (the hybrid by default), leaving a
+rendezvous after the shortest stay, a flyby with the arrival velocity, a gravity assist with
+the arrival excess speed in any direction (the turn limit is the joint NLP's). The joint NLP
+(:mod:`esail.mission.nlp`) then moves the intermediate epochs, the stays and the flyby
+geometry together; its answer is kept only when it verifies and is no worse than the chain,
+which is returned otherwise (so the mission is never worse than its legs flown in turn).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .. import budget
+from ..errors import InputError
+from ..units import DAY_S, TU_DAYS, TU_S, VU_KM_S
+from .legs import chain_leg, joint_leg
+from .solution import MissionSolution
+
+JOINT_SHARE = 0.6
+"""Of a mission's time budget, the share the chained legs may use before the joint NLP."""
+
+
+def solve_mission(mission, method=None, *, max_time_s: float | None = None, progress=None,
+                  joint: bool = True) -> MissionSolution:
+    """Solve ``mission`` (:class:`esail.mission.Mission`): the chained legs, then (``joint``)
+    the joint NLP; the result is verified leg by leg and event by event.
+
+    ``method``: the single-leg method for the chain (default ``esail.methods.DEFAULT_METHOD``);
+    the joint NLP uses its direct stage's settings. ``max_time_s``, ``progress``: as
+    :func:`esail.solve`."""
+    from ..methods import make_method
+
+    method = method or make_method()
+    with budget.solving(max_time_s=max_time_s, progress=progress):
+        run = budget.current()
+        t0 = time.perf_counter()
+        with run.share(JOINT_SHARE, "the joint NLP") if run.max_time_s else _null():
+            chained = solve_chain(mission, method)
+        best = chained
+        if joint and chained.complete and all(leg.converged for leg in chained.legs) and not run.expired():
+            run.stage(f"mission: the joint NLP over {mission.legs} legs")
+            together = solve_joint(mission, chained, _direct_of(method))
+            if together.complete and together.verified and (
+                    not chained.verified or together.cost <= chained.cost + 1e-6):
+                best = together
+            best.info["joint"] = together.info.get("joint")
+        best.info["chained"] = _chain_record(chained)
+        best.solve_time_s = time.perf_counter() - t0
+        return best
+
+
+class _null:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _direct_of(method):
+    from ..methods import Direct
+
+    if isinstance(method, Direct):
+        return method
+    return getattr(method, "direct", None) or Direct()
+
+
+def _chain_record(chained: MissionSolution) -> dict:
+    return {"total_days": chained.total_days if chained.legs else None, "verified": chained.verified,
+            "complete": chained.complete, "legs_days": [leg.tf_days for leg in chained.legs],
+            "stays_days": [e.get("stay_days") for e in chained.events]}
+
+
+# ----------------------------------------------------------------------------- the chain
+def solve_chain(mission, method) -> MissionSolution:
+    """The legs one after another, each leaving where and when the last one's event says."""
+    run = budget.current()
+    legs, used = [], 0.0
+    depart_et, excess = mission.et0, {}
+    status = "chained"
+    for k in range(mission.legs):
+        prob = chain_leg(mission, k, depart_et, used_days=used, **excess)
+        run.stage(f"mission: leg {k + 1} of {mission.legs} alone ({prob.label()})")
+        sol = method.solve(prob)
+        legs.append(sol)
+        if not (sol.converged or sol.verified):
+            status = f"leg {k + 1} flown alone did not converge ({sol.solver_status})"
+            break
+        if k == mission.legs - 1:
+            break
+        event = mission.events[k]
+        arrival = sol.arrival_et
+        used = (arrival - legs[0].departure_et) / DAY_S
+        gap_lo, _ = event.gap_bounds_tu(mission.max_days_used)
+        depart_et = arrival + gap_lo * TU_S
+        body = mission.bodies[k + 1]
+        _, v_body = body.state(arrival)
+        vinf = (np.asarray(sol.x_nodes)[-1, 3:6] - np.asarray(v_body)) * VU_KM_S
+        if event.kind == "flyby":
+            excess = {"vinf_vector": tuple(float(c) for c in vinf), "vinf_max": None}
+        elif event.kind == "gravity-assist":
+            excess = {"vinf_vector": None, "vinf_max": float(np.linalg.norm(vinf))}
+        else:
+            excess = {}
+        used += gap_lo * TU_DAYS
+        if run.expired():
+            status = "gave up: the time budget was spent during the chained legs"
+            break
+    result = MissionSolution(mission, legs, [], converged=all(leg.converged for leg in legs)
+                             and len(legs) == mission.legs, solver_status=status,
+                             iterations=sum(max(leg.iterations, 0) for leg in legs))
+    result.events = event_records(result)
+    result.info["method"] = "chained legs"
+    if result.complete:
+        result.verify()
+    return result
+
+
+def event_records(sol: MissionSolution) -> list[dict]:
+    """What each event between the solved legs came to (from the solver's states)."""
+    from ..epochs import et_to_iso
+
+    out = []
+    for k, event in enumerate(sol.mission.events[: max(len(sol.legs) - 1, 0)]):
+        a, b = sol.legs[k], sol.legs[k + 1]
+        body = sol.mission.bodies[k + 1]
+        _, v_body = body.state(a.arrival_et)
+        gap = (b.departure_et - a.arrival_et) / TU_S
+        out.append({"stop": k + 1, "body": body.name, "kind": event.kind,
+                    "arrival_tdb": et_to_iso(a.arrival_et), "departure_tdb": et_to_iso(b.departure_et),
+                    **event.values(gap, np.asarray(a.x_nodes)[-1, 3:6], np.asarray(b.x_nodes)[0, 3:6],
+                                   np.asarray(v_body))})
+    return out
+
+
+# ----------------------------------------------------------------------------- joint
+def solve_joint(mission, chained: MissionSolution, direct) -> MissionSolution:
+    """All legs in one NLP, started from the chained legs' solutions."""
+    import casadi as ca
+
+    from ..methods import ipopt
+    from ..methods.direct.method import BARRIER, _to_solution
+    from ..methods.direct.transcription import lift, unlift, uses_lifted_controls
+    from ..methods.direct.warmstart import _guess_from_solution
+    from .nlp import LegLayout, build
+
+    t_build = time.perf_counter()
+    layouts = []
+    for k, leg in enumerate(chained.legs):
+        prob = joint_leg(mission, k, leg.departure_et)
+        layouts.append(LegLayout(prob, len(leg.kappa), direct.degree))
+    joint = build(mission, layouts, direct.lifted)
+    nlp, bounds = joint["nlp"], joint["bounds"]
+    w0 = np.concatenate([_leg_guess(lay, leg, direct, lift, _guess_from_solution)
+                         for lay, leg in zip(layouts, chained.legs)])
+    opts = ipopt.options(max_iter=direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
+                         verbose=direct.verbose, barrier=BARRIER,
+                         extra={"mu_init": 1e-4, **direct.ipopt_options})
+    monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
+    solver = ca.nlpsol("mission", "ipopt", nlp, {**opts, "iteration_callback": monitor})
+    build_s = time.perf_counter() - t_build
+    t_solve = time.perf_counter()
+    res = budget.call_solver(solver, monitor, bounds, x0=np.clip(w0, bounds["lbx"], bounds["ubx"]),
+                             p=bounds["p"], lbx=bounds["lbx"], ubx=bounds["ubx"],
+                             lbg=bounds["lbg"], ubg=bounds["ubg"])
+    solve_s = time.perf_counter() - t_solve
+    stats = budget.solver_stats(solver, res)
+    w = np.asarray(res["x"]).ravel()
+    legs = []
+    for lay in layouts:
+        x = w[lay.offset: lay.offset + lay.size]
+        legs.append(_leg_solution(lay, x, direct, stats, build_s, solve_s, unlift, _to_solution,
+                                  uses_lifted_controls))
+    converged = bool(stats.get("success", False))
+    result = MissionSolution(mission, legs, [], converged=converged,
+                             solver_status=budget.stopped_status(str(stats.get("return_status", "unknown"))),
+                             iterations=int(stats.get("iter_count", -1)))
+    result.events = event_records(result)
+    result.info["method"] = "joint NLP"
+    result.info["joint"] = {"iterations": result.iterations, "status": result.solver_status,
+                            "build_time_s": build_s, "solve_time_s": solve_s,
+                            "variables": int(nlp["x"].numel()), "constraints": int(nlp["g"].numel()),
+                            "segments": [lay.n_seg for lay in layouts]}
+    result.verify()
+    return result
+
+
+def _leg_guess(lay, leg, direct, lift, guess_from_solution) -> np.ndarray:
+    """Leg ``lay``'s start in the joint vector from its chained solution ``leg``."""
+    prob = lay.problem
+    point = leg.nlp_point
+    n_pts = lay.n_pts
+    if point is not None and point.get("segments") == lay.n_seg and point.get("degree") == lay.degree:
+        x = np.asarray(point["x"], dtype=float)
+        own = x[: NX_of() * n_pts + 4 * lay.n_seg + 1]
+        if point.get("lifted_controls") != _lifted(prob, direct):
+            own = None
+    else:
+        own = None
+    if own is None:
+        xg, ug, cg = guess_from_solution(leg, lay.n_seg, lay.degree)
+        own = np.concatenate([xg.T.ravel(order="F"), lift(prob, ug, direct.lifted).T.ravel(order="F"), [cg]])
+    parts = [own]
+    if lay.free:
+        parts.append([(leg.departure_et - prob.et0) / TU_S])
+    values = leg.info.get("boundaries") or {}
+    for end in _ends_of(prob):
+        if end.side == "departure" and end.variables:
+            _, v_body = end.source.state(leg.departure_et)
+            parts.append(np.asarray(leg.x_nodes)[0, 3:6] - np.asarray(v_body))
+        else:
+            parts.append(end.variable_guess(values.get(end.side)))
+    return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
+
+
+def NX_of() -> int:
+    from ..methods.direct.transcription import NX
+
+    return NX
+
+
+def _lifted(prob, direct) -> bool:
+    from ..methods.direct.transcription import uses_lifted_controls
+
+    return uses_lifted_controls(prob, direct.lifted)
+
+
+def _ends_of(prob):
+    from ..methods.direct.transcription import _ends
+
+    return _ends(prob)
+
+
+def _leg_solution(lay, x, direct, stats, build_s, solve_s, unlift, to_solution, uses_lifted):
+    """Leg ``lay``'s part ``x`` of the joint answer as a single-leg Solution, its problem fixed
+    at the solved departure epoch."""
+    nx = NX_of()
+    prob = lay.problem
+    n_pts = lay.n_pts
+    W = x[: nx * n_pts].reshape((n_pts, nx))
+    X = W[:: lay.degree + 1]
+    U = unlift(prob, x[nx * n_pts: nx * n_pts + 4 * lay.n_seg].reshape((lay.n_seg, 4)), direct.lifted)
+    dep_et = prob.et0 + (float(x[lay.t0]) * TU_S if lay.free else 0.0)
+    fixed = prob.at_departure(dep_et) if lay.free else prob
+    values = {}
+    slices = lay.boundary_slices()
+    for end in _ends_of(prob):
+        z = x[slices[end.side]]
+        values[end.side] = (end.values(z, W[-1, :6], dep_et + W[-1, 6] * TU_S)
+                            if end.side == "arrival" else end.values(z))
+    if "departure" not in values:
+        values["departure"] = prob.departure_boundary.values(np.zeros(0))
+    sol = to_solution(fixed, direct, X, U, stats, build_s, solve_s)
+    sol.info["boundaries"] = values
+    sol.info["segments"] = lay.n_seg
+    sol.info["sundman_c"] = float(x[nx * n_pts + 4 * lay.n_seg])
+    sol.nlp_point = {"segments": lay.n_seg, "degree": lay.degree, "free_departure": False,
+                     "lifted_controls": uses_lifted(prob, direct.lifted), "departure_et": dep_et,
+                     "x": np.concatenate([x[: lay.own - lay.free], x[lay.own:]]),
+                     "lam_x": np.zeros(0), "lam_g": np.zeros(0)}
+    return sol
+
+
+def check_mission_inputs(mission) -> None:
+    if mission.legs < 1:
+        raise InputError("stops: give at least one stop.")
