@@ -149,8 +149,25 @@ class MissionSolution:
             atomic_write(Path(path), text)
         return text
 
-    def write(self, out_dir: str | Path) -> dict:
-        """Write mission.json and leg-<k>.csv into ``out_dir``; returns {name: path}.
+    def plot(self, out_dir: str | Path | None = None, dpi: int = 150) -> dict:
+        """The mission's figures (:mod:`esail.plots.mission`; needs the ``plots`` extra).
+        Without ``out_dir``: {name: matplotlib Figure}; with it: ``<name>.png`` files there."""
+        from ..plots import mission as drawing
+
+        if out_dir is None:
+            return drawing.mission_figures(self)
+        return drawing.save_mission_figures(self, out_dir, dpi=dpi)
+
+    def report(self, path: str | Path = "report.html") -> str:
+        """Write the self-contained HTML report of the mission (:mod:`esail.plots.mission`)."""
+        from ..plots import mission as drawing
+
+        return drawing.write_mission_report(self, path)
+
+    def write(self, out_dir: str | Path, *, plots: bool = False, report: bool = False,
+              dpi: int = 150) -> dict:
+        """Write mission.json and leg-<k>.csv into ``out_dir`` (``plots``: the figures too,
+        ``report``: report.html); returns {name: path}.
 
         A result replaces the mission.json already there only when its grade is at least as
         good (:attr:`grade`); a worse one goes to ``mission.failed.json`` alone."""
@@ -175,6 +192,10 @@ class MissionSolution:
             path = out / f"leg-{i + 1}.csv"
             atomic_write(path, buf.getvalue())
             paths[f"leg-{i + 1}"] = str(path)
+        if plots:
+            paths.update(self.plot(out, dpi=dpi))
+        if report:
+            paths["report"] = self.report(out / "report.html")
         self.to_json(target)
         return {"mission": str(target), **paths}
 
