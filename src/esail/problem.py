@@ -305,7 +305,8 @@ class Rendezvous(_Leg):
         # bound by its relaxation (about 1e-8 relative) and the days -> TU -> s round trip is
         # inexact, and the verification must still find the target at the arrival epoch.
         room_days = (span_end - latest) / DAY_S - EPHEMERIS_MARGIN_DAYS
-        end_text = f"the ephemeris ends {et_to_iso(span_end)} TDB"
+        # (Two bodies from orbital elements have no end: the text is only for a finite one.)
+        end_text = f"the ephemeris ends {et_to_iso(span_end)} TDB" if math.isfinite(span_end) else ""
         if room_days <= MIN_TF_DAYS:
             first = "the latest departure" if self.window_et else "depart"
             raise InputError(

@@ -19,6 +19,11 @@ from .events import FLYBY_EXCESS_BOUND_KM_S
 LEG_SPAN_MARGIN_DAYS = 2.0 * EPHEMERIS_MARGIN_DAYS
 
 
+def _floor_days(days: float) -> float:
+    """Days rounded down to a microday (so a bound never oversteps the room it was cut from)."""
+    return math.floor(days * 1e6) / 1e6 if math.isfinite(days) else days
+
+
 def arrival_kind(mission, k: int) -> str:
     """What leg k's arrival is: the last stop's own kind, else what its event matches."""
     if k == mission.legs - 1:
@@ -49,7 +54,7 @@ def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=N
     excess), within what is left of the mission's ``max_days`` after ``used_days``."""
     left = mission.max_days_used - used_days
     room = (span_end(mission, k) - (mission.window_et[1] if k == 0 and mission.window_et else depart_et)) / DAY_S
-    max_days = math.floor(min(left, room) * 1e6) / 1e6
+    max_days = _floor_days(min(left, room))
     if max_days <= MIN_TF_DAYS:
         raise InputError(f"leg {k + 1} ({mission.bodies[k].name} -> {mission.bodies[k + 1].name}): no time "
                          f"left ({max_days:.1f} days of the mission's max_days = {mission.max_days_used:g}); "
@@ -79,7 +84,7 @@ def joint_leg(mission, k: int, guess_et: float):
     if k == 0:
         room = (span_end(mission, 0) - (mission.window_et or (mission.et0, mission.et0))[1]) / DAY_S
         return _leg(mission, 0, mission.et0, window=mission.window_et, vinf_max=mission.vinf_depart_km_s,
-                    max_days=math.floor(min(mission.max_days_used, room) * 1e6) / 1e6)
+                    max_days=_floor_days(min(mission.max_days_used, room)))
     lo, hi = joint_window(mission, k)
     if not lo < hi:
         raise InputError(f"leg {k + 1}: the mission's max_days = {mission.max_days_used:g} leaves it no "
@@ -87,4 +92,4 @@ def joint_leg(mission, k: int, guess_et: float):
     room = (span_end(mission, k) - hi) / DAY_S
     excess = FLYBY_EXCESS_BOUND_KM_S if mission.events[k - 1].departure_excess else None
     return _leg(mission, k, min(max(guess_et, lo), hi), window=(lo, hi), vinf_max=excess,
-                max_days=math.floor(min(mission.max_days_used, room) * 1e6) / 1e6)
+                max_days=_floor_days(min(mission.max_days_used, room)))
