@@ -31,17 +31,17 @@ def arrival_kind(mission, k: int) -> str:
     return "rendezvous" if mission.events[k].arrival_match == "state" else "flyby"
 
 
-def _leg(mission, k: int, depart, *, window=None, vinf_max=None, vinf_vector=None, max_days=None):
+def _leg(mission, k: int, depart, *, window=None, vinf_max=None, vinf_vector=None, max_days=None,
+         arrive=None):
     last = k == mission.legs - 1
     try:
         return Rendezvous(target=mission.bodies[k + 1], departure=mission.bodies[k], depart=depart,
                           depart_between=window, sail=mission.sail, max_days=max_days,
-                          arrive=arrival_kind(mission, k), vinf_depart_km_s=vinf_max,
+                          arrive=arrive or arrival_kind(mission, k), vinf_depart_km_s=vinf_max,
                           vinf_depart_vector_km_s=vinf_vector,
                           vinf_arrive_max_km_s=mission.stops[k].vinf_max_km_s if last else None)
     except InputError as exc:
-        raise type(exc)(f"leg {k + 1} ({mission.bodies[k].name} -> {mission.bodies[k + 1].name}): {exc}") \
-            if type(exc) is InputError else exc
+        raise InputError(f"leg {k + 1} ({mission.bodies[k].name} -> {mission.bodies[k + 1].name}): {exc}") from exc
 
 
 def span_end(mission, k: int) -> float:
@@ -49,7 +49,8 @@ def span_end(mission, k: int) -> float:
     return min(mission.bodies[k].span[1], mission.bodies[k + 1].span[1]) - LEG_SPAN_MARGIN_DAYS * DAY_S
 
 
-def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=None, used_days=0.0):
+def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=None, used_days=0.0,
+              arrive=None):
     """Leg k alone, leaving at ``depart_et`` (leg 0: the mission's departure, its window and
     excess), within what is left of the mission's ``max_days`` after ``used_days``."""
     left = mission.max_days_used - used_days
@@ -61,8 +62,9 @@ def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=N
                          "raise max_days or shorten the stays.")
     if k == 0:
         return _leg(mission, 0, mission.et0, window=mission.window_et, vinf_max=mission.vinf_depart_km_s,
-                    max_days=max_days)
-    return _leg(mission, k, depart_et, vinf_max=vinf_max, vinf_vector=vinf_vector, max_days=max_days)
+                    max_days=max_days, arrive=arrive)
+    return _leg(mission, k, depart_et, vinf_max=vinf_max, vinf_vector=vinf_vector, max_days=max_days,
+                arrive=arrive)
 
 
 def joint_window(mission, k: int) -> tuple[float, float]:

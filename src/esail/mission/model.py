@@ -174,7 +174,7 @@ class Mission:
                 return load_elements_file(stop.elements)
             return get_body(name, kernel=stop.kernel if stop is not None else None)
         except InputError as exc:
-            raise type(exc)(f"{where}: {exc}") if type(exc) is InputError else exc
+            raise InputError(f"{where}: {exc}") from exc
 
     def _default_max_days(self) -> float:
         """Up to DEFAULT_MISSION_MAX_DAYS, within the ephemerides' common span."""

@@ -11,6 +11,7 @@ which is returned otherwise (so the mission is never worse than its legs flown i
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -20,6 +21,13 @@ from ..errors import InputError
 from ..units import DAY_S, TU_DAYS, TU_S, VU_KM_S
 from .legs import chain_leg, joint_leg
 from .solution import MissionSolution
+
+RENDEZVOUS_FLYBYS = False
+"""Whether the chain flies an intermediate small-body flyby as a rendezvous (a feasible flyby
+at zero excess). Earth -> Didymos -> Dionysus -> Ryugu (flybys, 2029-01-01, 1 mm/s^2): as
+flybys the chain takes 3745.33 d and the joint NLP 2364.55 d (547 + 53 iterations); as
+rendezvous 3418.98 d and 2971.89 d (142): the joint optimum from the flyby chain is the
+better one."""
 
 JOINT_SHARE = 0.6
 """Of a mission's time budget, the share the chained legs may use before the joint NLP."""
@@ -77,14 +85,18 @@ def _chain_record(chained: MissionSolution) -> dict:
 
 
 # ----------------------------------------------------------------------------- the chain
-def solve_chain(mission, method) -> MissionSolution:
+def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) -> MissionSolution:
     """The legs one after another, each leaving where and when the last one's event says."""
     run = budget.current()
     legs, used = [], 0.0
     depart_et, excess = mission.et0, {}
     status = "chained"
     for k in range(mission.legs):
-        prob = chain_leg(mission, k, depart_et, used_days=used, **excess)
+        # A small-body flyby flown as a rendezvous: a feasible flyby (zero excess, velocity
+        # continuous) from which the next leg starts on the body's own orbit.
+        as_rendezvous = rendezvous_flybys and k < mission.legs - 1 and mission.events[k].kind == "flyby"
+        prob = chain_leg(mission, k, depart_et, used_days=used, arrive="rendezvous" if as_rendezvous else None,
+                         **excess)
         run.stage(f"mission: leg {k + 1} of {mission.legs} alone ({prob.label()})")
         sol = method.solve(prob)
         legs.append(sol)
@@ -101,7 +113,7 @@ def solve_chain(mission, method) -> MissionSolution:
         body = mission.bodies[k + 1]
         _, v_body = body.state(arrival)
         vinf = (np.asarray(sol.x_nodes)[-1, 3:6] - np.asarray(v_body)) * VU_KM_S
-        if event.kind == "flyby":
+        if event.kind == "flyby" and not as_rendezvous:
             excess = {"vinf_vector": tuple(float(c) for c in vinf), "vinf_max": None}
         elif event.kind == "gravity-assist":
             excess = {"vinf_vector": None, "vinf_max": float(np.linalg.norm(vinf))}
@@ -140,24 +152,71 @@ def event_records(sol: MissionSolution) -> list[dict]:
 
 # ----------------------------------------------------------------------------- joint
 def solve_joint(mission, chained: MissionSolution, direct) -> MissionSolution:
-    """All legs in one NLP, started from the chained legs' solutions."""
+    """All legs in one NLP, started from the chained legs' solutions; a leg whose mesh is too
+    coarse to verify is refined (as :meth:`esail.methods.direct.Direct.refine` does for one
+    leg) and the joint NLP re-solved from the answer, up to ``direct.refinements`` times."""
+    from .nlp import LegLayout
+
+    run = budget.current()
+    layouts = [LegLayout(joint_leg(mission, k, leg.departure_et), len(leg.kappa), direct.degree)
+               for k, leg in enumerate(chained.legs)]
+    result = _solve_layouts(mission, layouts, chained.legs, direct)
+    history = []
+    for _ in range(direct.refinements):
+        if result.verified or not result.converged or run.expired():
+            break
+        sizes = [_refined_size(leg, v, direct) for leg, v in zip(result.legs, result.verification["legs"])]
+        if all(n == len(leg.kappa) for n, leg in zip(sizes, result.legs)):
+            break  # (an event fails, not a mesh: refining would not help)
+        history.append(_attempt_record(result))
+        run.stage(f"mission: joint NLP on refined meshes ({', '.join(map(str, sizes))} segments)")
+        layouts = [LegLayout(joint_leg(mission, k, leg.departure_et), n, direct.degree)
+                   for k, (leg, n) in enumerate(zip(result.legs, sizes))]
+        finer = _solve_layouts(mission, layouts, result.legs, direct)
+        if not finer.converged:
+            history.append(_attempt_record(finer))
+            break
+        result = finer
+    result.info["joint"]["refinements"] = history
+    return result
+
+
+def _refined_size(leg, verification: dict, direct) -> int:
+    """Leg's segment count for the next joint solve: unchanged when it verified, else grown by
+    the factor its miss implies for an order-2*degree method (1.5 to 4, as Direct.refine)."""
+    from ..methods.direct.method import MAX_SEGMENTS
+    from ..verify import POSITION_TOLERANCE_KM, VELOCITY_TOLERANCE_M_S
+
+    if verification.get("passed"):
+        return len(leg.kappa)
+    vel = verification.get("velocity_miss_m_s")
+    ratio = max(verification.get("position_miss_km", math.inf) / POSITION_TOLERANCE_KM,
+                0.0 if vel is None else vel / VELOCITY_TOLERANCE_M_S)
+    factor = min(4.0, max(1.5, 1.3 * ratio ** (1.0 / (2 * direct.degree))))
+    return min(MAX_SEGMENTS, int(math.ceil(len(leg.kappa) * factor)))
+
+
+def _attempt_record(sol: MissionSolution) -> dict:
+    return {"segments": [len(leg.kappa) for leg in sol.legs], "converged": sol.converged,
+            "total_days": sol.total_days, "iterations": sol.iterations, "verified": sol.verified,
+            "position_miss_km": [v.get("position_miss_km") for v in (sol.verification or {}).get("legs", [])]}
+
+
+def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
+    """One joint solve on ``layouts``, started from the solutions ``starts`` (one per leg)."""
     import casadi as ca
 
     from ..methods import ipopt
     from ..methods.direct.method import BARRIER, _to_solution
     from ..methods.direct.transcription import lift, unlift, uses_lifted_controls
     from ..methods.direct.warmstart import _guess_from_solution
-    from .nlp import LegLayout, build
+    from .nlp import build
 
     t_build = time.perf_counter()
-    layouts = []
-    for k, leg in enumerate(chained.legs):
-        prob = joint_leg(mission, k, leg.departure_et)
-        layouts.append(LegLayout(prob, len(leg.kappa), direct.degree))
     joint = build(mission, layouts, direct.lifted)
     nlp, bounds = joint["nlp"], joint["bounds"]
     w0 = np.concatenate([_leg_guess(lay, leg, direct, lift, _guess_from_solution)
-                         for lay, leg in zip(layouts, chained.legs)])
+                         for lay, leg in zip(layouts, starts)])
     opts = ipopt.options(max_iter=direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
                          verbose=direct.verbose, barrier=BARRIER,
                          extra={"mu_init": 1e-4, **direct.ipopt_options})
@@ -171,13 +230,9 @@ def solve_joint(mission, chained: MissionSolution, direct) -> MissionSolution:
     solve_s = time.perf_counter() - t_solve
     stats = budget.solver_stats(solver, res)
     w = np.asarray(res["x"]).ravel()
-    legs = []
-    for lay in layouts:
-        x = w[lay.offset: lay.offset + lay.size]
-        legs.append(_leg_solution(lay, x, direct, stats, build_s, solve_s, unlift, _to_solution,
-                                  uses_lifted_controls))
-    converged = bool(stats.get("success", False))
-    result = MissionSolution(mission, legs, [], converged=converged,
+    legs = [_leg_solution(lay, w[lay.offset: lay.offset + lay.size], direct, stats, build_s, solve_s,
+                          unlift, _to_solution, uses_lifted_controls) for lay in layouts]
+    result = MissionSolution(mission, legs, [], converged=bool(stats.get("success", False)),
                              solver_status=budget.stopped_status(str(stats.get("return_status", "unknown"))),
                              iterations=int(stats.get("iter_count", -1)))
     result.events = event_records(result)

@@ -1,0 +1,84 @@
+"""Benchmark: multi-leg missions (issue 14), E-sail 1 mm/s^2.
+
+Prints, per case: wall time (median of --repeat runs), the chained legs' total (each leg
+flown alone, one after another), the joint NLP's total and iterations, whether the answer
+verified, the worst leg miss, and each event (stay, flyby excess, gravity-assist turn against
+its limit). For the gravity-assist case also the direct transfer (the same arrival kind at
+the same departure) to compare. The machine's load average is printed: quote medians with it.
+
+    .venv/bin/python bench/missions.py [--repeat 3] [--cases sample-return,tour3,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+import esail
+from esail.mission import Mission, Stop, solve_mission
+
+SAIL = esail.ESail(ac_mm_s2=1.0)
+
+CASES = {
+    # Earth -> Didymos, stay 30 to 200 days, back to an Earth rendezvous.
+    "sample-return": lambda: Mission(stops=[Stop("didymos", stay_min_days=30, stay_max_days=200), Stop("earth")],
+                                     depart="2029-01-01", sail=SAIL),
+    # Three near-Earth asteroids, 20-day stays at the first two.
+    "tour3": lambda: Mission(stops=[Stop("didymos", stay_min_days=20), Stop("ryugu", stay_min_days=20),
+                                    Stop("itokawa")], depart="2029-01-01", sail=SAIL),
+    # Two flybys, then a rendezvous.
+    "flyby3": lambda: Mission(stops=[Stop("didymos", event="flyby"), Stop("dionysus", event="flyby"),
+                                     Stop("ryugu")], depart="2029-01-01", sail=SAIL),
+    # Mars gravity assist on the way to a Jupiter flyby.
+    "mars-ga": lambda: Mission(stops=[Stop("mars", event="gravity-assist"), Stop("jupiter", event="flyby")],
+                               depart="2030-06-01", sail=SAIL),
+}
+DIRECT = {"mars-ga": lambda: esail.Rendezvous("jupiter", depart="2030-06-01", sail=SAIL, arrive="flyby")}
+
+
+def one(name: str):
+    t0 = time.perf_counter()
+    sol = solve_mission(CASES[name](), max_time_s=600)
+    return sol, time.perf_counter() - t0
+
+
+def describe(sol) -> str:
+    joint = sol.info.get("joint") or {}
+    chained = sol.info.get("chained") or {}
+    misses = [v.get("position_miss_km") for v in (sol.verification or {}).get("legs", [])]
+    events = "; ".join(
+        f"{e['body']} {e['kind']}"
+        + (f" stay {e['stay_days']:.1f} d" if "stay_days" in e else "")
+        + (f" vinf {e['vinf_km_s']:.2f} km/s" if "vinf_km_s" in e else "")
+        + (f" turn {e['turn_deg']:.2f} of {e['turn_max_deg']:.2f} deg, vinf {e['vinf_in_km_s']:.2f} km/s"
+           if "turn_deg" in e else "")
+        for e in sol.events)
+    return (f"{sol.total_days:9.2f} d  chained {chained.get('total_days') or float('nan'):9.2f} d  "
+            f"joint {joint.get('iterations', '-')} it {joint.get('status', '-')}  kept: {sol.info.get('method')}  "
+            f"{'VERIFIED' if sol.verified else 'not verified'}  worst miss {max(misses, default=float('nan')):.1f} km\n"
+            f"      legs {', '.join(f'{leg.tf_days:.1f}' for leg in sol.legs)} d; {events}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--cases", default=",".join(CASES))
+    args = ap.parse_args()
+    print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
+    for name in args.cases.split(","):
+        walls, sol = [], None
+        for _ in range(args.repeat):
+            sol, wall = one(name)
+            walls.append(wall)
+        print(f"{name:14s} {statistics.median(walls):6.1f} s  {describe(sol)}")
+        if name in DIRECT:
+            t0 = time.perf_counter()
+            alone = esail.solve(DIRECT[name](), max_time_s=600)
+            print(f"{'  direct':14s} {time.perf_counter() - t0:6.1f} s  {alone.tf_days:9.2f} d  "
+                  f"{'VERIFIED' if alone.verified else 'not verified'} (the same arrival, no assist)")
+
+
+if __name__ == "__main__":
+    main()
