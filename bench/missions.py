@@ -35,16 +35,56 @@ CASES = {
     "mars-ga": lambda: Mission(stops=[Stop("mars", event="gravity-assist"), Stop("jupiter", event="flyby")],
                                depart="2030-06-01", sail=SAIL),
 }
+GRID_TARGETS = ("didymos", "ryugu", "itokawa", "bennu", "apophis", "eros")
+GRID_DATES = ("2028-06-01", "2030-01-01")
+
+
+def grid():
+    """A broad set the examples do not cover: sample returns to six NEAs on two dates, flyby
+    pairs, a free departure window, an 'arrival' objective, a launch excess, gravity assists."""
+    out = {}
+    for target in GRID_TARGETS:
+        for date in GRID_DATES:
+            out[f"return-{target}-{date[:4]}"] = (lambda t=target, d=date: Mission(
+                stops=[Stop(t, stay_min_days=30, stay_max_days=200), Stop("earth", event="flyby")],
+                depart=d, sail=SAIL))
+    pairs = (("didymos", "ryugu"), ("bennu", "itokawa"), ("eros", "apophis"))
+    for a, b in pairs:
+        out[f"flyby-{a}-{b}"] = lambda a=a, b=b: Mission(stops=[Stop(a, event="flyby"), Stop(b)],
+                                                         depart="2029-06-01", sail=SAIL)
+    out["window-didymos-ryugu"] = lambda: Mission(stops=[Stop("didymos", stay_min_days=10), Stop("ryugu")],
+                                                  depart="2029-03-01", depart_between=("2029-01-01", "2029-06-01"),
+                                                  sail=SAIL)
+    out["arrival-objective"] = lambda: Mission(stops=[Stop("bennu", stay_min_days=10), Stop("earth")],
+                                               depart="2029-01-01", objective="arrival", sail=SAIL)
+    out["c3-return"] = lambda: Mission(stops=[Stop("apophis", stay_min_days=30), Stop("earth", event="flyby")],
+                                       depart="2029-01-01", c3_km2_s2=9.0, sail=SAIL)
+    out["photon-return"] = lambda: Mission(stops=[Stop("didymos", stay_min_days=30), Stop("earth")],
+                                           depart="2029-01-01", sail=esail.PhotonSail(ac_mm_s2=1.0))
+    out["venus-ga-mercury"] = lambda: Mission(stops=[Stop("venus", event="gravity-assist"), Stop("mercury", event="flyby")],
+                                              depart="2029-06-01", sail=SAIL)
+    out["earth-ga-jupiter"] = lambda: Mission(stops=[Stop("mars", event="flyby"), Stop("earth", event="gravity-assist"),
+                                                     Stop("jupiter", event="flyby")], depart="2029-06-01", sail=SAIL)
+    return out
+
+
 DIRECT = {"mars-ga": lambda: esail.Rendezvous("jupiter", depart="2030-06-01", sail=SAIL, arrive="flyby")}
 
 
 def one(name: str):
     t0 = time.perf_counter()
-    sol = solve_mission(CASES[name](), max_time_s=600)
+    try:
+        sol = solve_mission(CASES[name](), max_time_s=600)
+    except esail.EsailError as exc:
+        return exc, time.perf_counter() - t0
     return sol, time.perf_counter() - t0
 
 
 def describe(sol) -> str:
+    if isinstance(sol, Exception):
+        return f"refused: {sol}"
+    if not sol.legs:
+        return f"no legs: {sol.solver_status}"
     joint = sol.info.get("joint") or {}
     chained = sol.info.get("chained") or {}
     misses = [v.get("position_miss_km") for v in (sol.verification or {}).get("legs", [])]
@@ -65,14 +105,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--grid", action="store_true", help="the broad grid (grid()) instead of --cases")
     args = ap.parse_args()
+    if args.grid:
+        CASES.clear()
+        CASES.update(grid())
+        args.cases = ",".join(CASES)
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
     for name in args.cases.split(","):
         walls, sol = [], None
         for _ in range(args.repeat):
             sol, wall = one(name)
             walls.append(wall)
-        print(f"{name:14s} {statistics.median(walls):6.1f} s  {describe(sol)}")
+        print(f"{name:14s} {statistics.median(walls):6.1f} s  {describe(sol)}", flush=True)
         if name in DIRECT:
             t0 = time.perf_counter()
             alone = esail.solve(DIRECT[name](), max_time_s=600)

@@ -48,6 +48,7 @@ _API = frozenset({
     "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
     "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "UnreachableError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
+    "Mission", "MissionSolution", "Stop", "solve_mission",
 })
 
 

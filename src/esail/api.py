@@ -8,6 +8,10 @@
     sol.tf_days, sol.verification["position_miss_km"]
     sol.write("results/earth-mars")              # solution.json + trajectory.csv
 
+    mission = esail.Mission(stops=[esail.Stop("didymos", stay_min_days=30), esail.Stop("earth")],
+                            depart="2029-01-01")   # a sample return (esail.mission)
+    esail.solve_mission(mission).total_days
+
 Units: arguments named ``*_days``, ``*_mm_s2``, ``*_deg`` are in those units; everything else
 is canonical (AU, TU, mu_sun = 1). States are heliocentric ECLIPJ2000, epochs TDB.
 """
@@ -19,6 +23,7 @@ from .epochs import et_to_iso, parse_epoch
 from .errors import (ConvergenceError, EphemerisRangeError, EsailError, InputError, UnknownBodyError,
                      UnreachableError)
 from .methods import Bezier, Direct, Hybrid
+from .mission import Mission, MissionSolution, Stop, solve_mission
 from .problem import PointToPoint, Rendezvous, problem_from_dict
 from .sail import ESail, PhotonSail, make_sail
 from .solution import Solution
@@ -49,4 +54,5 @@ __all__ = [
     "Bezier", "ConvergenceError", "Direct", "Hybrid", "ESail", "EphemerisRangeError", "EsailError", "InputError",
     "PhotonSail", "PointToPoint", "Rendezvous", "Solution", "UnknownBodyError", "UnreachableError", "et_to_iso",
     "get_body", "list_bodies", "make_sail", "parse_epoch", "problem_from_dict", "solve",
+    "Mission", "MissionSolution", "Stop", "solve_mission",
 ]

@@ -21,8 +21,6 @@ from ..jsonsafe import to_jsonable
 from ..units import DAY_S, JULIAN_YEAR_DAYS
 
 MISSION_SCHEMA = 1
-DURATION_TOLERANCE_DAYS = 1e-3
-"""Slack of a verified mission-duration bound (days)."""
 
 
 @dataclass

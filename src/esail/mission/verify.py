@@ -10,10 +10,12 @@ import numpy as np
 
 from ..units import DAY_S, TU_S
 
+DURATION_TOLERANCE_DAYS = 1e-3
+"""Slack of a verified mission-duration bound (days)."""
+
 
 def verify_mission(sol) -> dict:
     from ..verify import IntegrationStalled, propagate_segments
-    from .solution import DURATION_TOLERANCE_DAYS
 
     legs, ends, starts = [], [], []
     for leg in sol.legs:
