@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from .. import budget
-from ..errors import InputError
+from ..methods.direct.transcription import NX, _ends, boundary_layout, lift, unlift, uses_lifted_controls
 from ..units import DAY_S, TU_DAYS, TU_S, VU_KM_S
 from .legs import chain_leg, joint_leg
 from .solution import MissionSolution
@@ -207,16 +207,13 @@ def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
     import casadi as ca
 
     from ..methods import ipopt
-    from ..methods.direct.method import BARRIER, _to_solution
-    from ..methods.direct.transcription import lift, unlift, uses_lifted_controls
-    from ..methods.direct.warmstart import _guess_from_solution
+    from ..methods.direct.method import BARRIER
     from .nlp import build
 
     t_build = time.perf_counter()
     joint = build(mission, layouts, direct.lifted)
     nlp, bounds = joint["nlp"], joint["bounds"]
-    w0 = np.concatenate([_leg_guess(lay, leg, direct, lift, _guess_from_solution)
-                         for lay, leg in zip(layouts, starts)])
+    w0 = np.concatenate([_leg_guess(lay, leg, direct) for lay, leg in zip(layouts, starts)])
     opts = ipopt.options(max_iter=direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
                          verbose=direct.verbose, barrier=BARRIER,
                          extra={"mu_init": 1e-4, **direct.ipopt_options})
@@ -230,8 +227,8 @@ def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
     solve_s = time.perf_counter() - t_solve
     stats = budget.solver_stats(solver, res)
     w = np.asarray(res["x"]).ravel()
-    legs = [_leg_solution(lay, w[lay.offset: lay.offset + lay.size], direct, stats, build_s, solve_s,
-                          unlift, _to_solution, uses_lifted_controls) for lay in layouts]
+    legs = [_leg_solution(lay, w[lay.offset: lay.offset + lay.size], direct, stats, build_s, solve_s)
+            for lay in layouts]
     result = MissionSolution(mission, legs, [], converged=bool(stats.get("success", False)),
                              solver_status=budget.stopped_status(str(stats.get("return_status", "unknown"))),
                              iterations=int(stats.get("iter_count", -1)))
@@ -245,27 +242,28 @@ def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
     return result
 
 
-def _leg_guess(lay, leg, direct, lift, guess_from_solution) -> np.ndarray:
-    """Leg ``lay``'s start in the joint vector from its chained solution ``leg``."""
+def _leg_guess(lay, leg, direct) -> np.ndarray:
+    """Leg ``lay``'s start in the joint vector from a solution ``leg`` of it: its exact NLP
+    point where the mesh and the controls' form match, else its path interpolated onto the
+    mesh; the departure shift and the boundaries' variables from what it flew."""
+    from ..methods.direct.warmstart import _guess_from_solution
+
     prob = lay.problem
     point = leg.nlp_point
-    n_pts = lay.n_pts
-    if point is not None and point.get("segments") == lay.n_seg and point.get("degree") == lay.degree:
-        x = np.asarray(point["x"], dtype=float)
-        own = x[: NX_of() * n_pts + 4 * lay.n_seg + 1]
-        if point.get("lifted_controls") != _lifted(prob, direct):
-            own = None
-    else:
-        own = None
+    own = None
+    if (point is not None and point.get("segments") == lay.n_seg and point.get("degree") == lay.degree
+            and point.get("lifted_controls") == uses_lifted_controls(prob, direct.lifted)):
+        own = np.asarray(point["x"], dtype=float)[: NX * lay.n_pts + 4 * lay.n_seg + 1]
     if own is None:
-        xg, ug, cg = guess_from_solution(leg, lay.n_seg, lay.degree)
+        xg, ug, cg = _guess_from_solution(leg, lay.n_seg, lay.degree)
         own = np.concatenate([xg.T.ravel(order="F"), lift(prob, ug, direct.lifted).T.ravel(order="F"), [cg]])
     parts = [own]
     if lay.free:
         parts.append([(leg.departure_et - prob.et0) / TU_S])
     values = leg.info.get("boundaries") or {}
-    for end in _ends_of(prob):
+    for end in _ends(prob):
         if end.side == "departure" and end.variables:
+            # The excess it left with (a chained leg after a flyby left with a given one).
             _, v_body = end.source.state(leg.departure_et)
             parts.append(np.asarray(leg.x_nodes)[0, 3:6] - np.asarray(v_body))
         else:
@@ -273,54 +271,35 @@ def _leg_guess(lay, leg, direct, lift, guess_from_solution) -> np.ndarray:
     return np.concatenate([np.asarray(p, dtype=float).ravel() for p in parts])
 
 
-def NX_of() -> int:
-    from ..methods.direct.transcription import NX
-
-    return NX
-
-
-def _lifted(prob, direct) -> bool:
-    from ..methods.direct.transcription import uses_lifted_controls
-
-    return uses_lifted_controls(prob, direct.lifted)
-
-
-def _ends_of(prob):
-    from ..methods.direct.transcription import _ends
-
-    return _ends(prob)
-
-
-def _leg_solution(lay, x, direct, stats, build_s, solve_s, unlift, to_solution, uses_lifted):
+def _leg_solution(lay, x, direct, stats, build_s, solve_s):
     """Leg ``lay``'s part ``x`` of the joint answer as a single-leg Solution, its problem fixed
     at the solved departure epoch."""
-    nx = NX_of()
+    from ..methods.direct.method import _to_solution
+
     prob = lay.problem
     n_pts = lay.n_pts
-    W = x[: nx * n_pts].reshape((n_pts, nx))
+    W = x[: NX * n_pts].reshape((n_pts, NX))
     X = W[:: lay.degree + 1]
-    U = unlift(prob, x[nx * n_pts: nx * n_pts + 4 * lay.n_seg].reshape((lay.n_seg, 4)), direct.lifted)
+    U = unlift(prob, x[NX * n_pts: NX * n_pts + 4 * lay.n_seg].reshape((lay.n_seg, 4)), direct.lifted)
     dep_et = prob.et0 + (float(x[lay.t0]) * TU_S if lay.free else 0.0)
     fixed = prob.at_departure(dep_et) if lay.free else prob
     values = {}
     slices = lay.boundary_slices()
-    for end in _ends_of(prob):
+    for end in _ends(prob):
         z = x[slices[end.side]]
         values[end.side] = (end.values(z, W[-1, :6], dep_et + W[-1, 6] * TU_S)
                             if end.side == "arrival" else end.values(z))
     if "departure" not in values:
         values["departure"] = prob.departure_boundary.values(np.zeros(0))
-    sol = to_solution(fixed, direct, X, U, stats, build_s, solve_s)
+    sol = _to_solution(fixed, direct, X, U, stats, build_s, solve_s)
     sol.info["boundaries"] = values
     sol.info["segments"] = lay.n_seg
-    sol.info["sundman_c"] = float(x[nx * n_pts + 4 * lay.n_seg])
+    sol.info["sundman_c"] = float(x[NX * n_pts + 4 * lay.n_seg])
+    # The leg's point as its fixed-departure NLP counts it (no departure shift), without
+    # multipliers: a later joint solve (a refinement) starts from it.
     sol.nlp_point = {"segments": lay.n_seg, "degree": lay.degree, "free_departure": False,
-                     "lifted_controls": uses_lifted(prob, direct.lifted), "departure_et": dep_et,
+                     "lifted_controls": uses_lifted_controls(prob, direct.lifted), "departure_et": dep_et,
                      "x": np.concatenate([x[: lay.own - lay.free], x[lay.own:]]),
-                     "lam_x": np.zeros(0), "lam_g": np.zeros(0)}
+                     "lam_x": np.zeros(0), "lam_g": np.zeros(0),
+                     "boundary_layout": boundary_layout(fixed)}
     return sol
-
-
-def check_mission_inputs(mission) -> None:
-    if mission.legs < 1:
-        raise InputError("stops: give at least one stop.")
