@@ -490,8 +490,10 @@ app.command("report")(_report)
 from .study import study_app  # noqa: E402
 from .survey import survey_app  # noqa: E402
 from .window import window as _window  # noqa: E402
+from .mission import mission as _mission  # noqa: E402
 
 app.command("window")(_window)
+app.command("mission")(_mission)
 app.add_typer(study_app, name="study")
 app.add_typer(survey_app, name="survey")
 

@@ -52,10 +52,10 @@ def escape(text) -> str:
 
 
 def debug_enabled() -> bool:
-    """``esail --debug ...`` or ESAIL_DEBUG=1 (any value but "", "0", "false", "no")."""
+    """``esail --debug ...`` (or a command's own ``--debug``) or ESAIL_DEBUG=1 (any value but "", "0", "false", "no")."""
     ctx = _current_context()
-    if ctx is not None and ctx.find_root().params.get("debug"):
-        return True
+    if ctx is not None and (ctx.find_root().params.get("debug") or ctx.params.get("debug") is True):
+        return True  # (``esail mission`` also takes --debug after its arguments)
     return os.environ.get("ESAIL_DEBUG", "").strip().lower() not in ("", "0", "false", "no")
 
 
