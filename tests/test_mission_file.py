@@ -218,3 +218,17 @@ def test_a_method_override_does_not_inherit_the_files_settings(tmp_path):
 def test_mission_from_dict_refuses_a_non_table():
     with pytest.raises(InputError, match="a mission file is a table"):
         mission_from_dict(["didymos"])
+
+
+def test_solve_passes_the_files_method_and_budget(tmp_path, monkeypatch):
+    import esail.mission.solve as solving
+
+    seen = {}
+    monkeypatch.setattr(solving, "solve_mission", lambda mission, method, **kw: seen.update(method=method, **kw))
+    spec = mission_from_file(write(tmp_path, 'depart = "2029-01-01"\n[method]\nname = "direct"\nmax_time_s = 42\n'
+                                             'segments = 35\n' + TWO_STOPS))
+    spec.solve()
+    assert isinstance(seen["method"], Direct) and seen["method"].segments == 35
+    assert seen["max_time_s"] == 42 and seen["joint"] is True
+    spec.solve(Hybrid(), max_time_s=7, joint=False)
+    assert isinstance(seen["method"], Hybrid) and seen["max_time_s"] == 7 and seen["joint"] is False

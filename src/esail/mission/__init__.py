@@ -9,14 +9,17 @@
 :mod:`~esail.mission.model` (the mission and its stops), :mod:`~esail.mission.events` (what
 happens at a stop: a stay, a flyby, a gravity assist; each owns its NLP rows),
 :mod:`~esail.mission.nlp` (the joint NLP over every leg), :mod:`~esail.mission.solve` (the
-chained warm start and the joint solve), :mod:`~esail.mission.verify` and
-:mod:`~esail.mission.solution`. Units: days, km, km/s at the boundary; canonical inside.
+chained warm start and the joint solve), :mod:`~esail.mission.verify`,
+:mod:`~esail.mission.solution` and :mod:`~esail.mission.file` (mission files,
+``mission_from_file("mission.toml").solve()``: docs/missions.md). Units: days, km, km/s at
+the boundary; canonical inside.
 """
 
 from __future__ import annotations
 
+from .file import MissionFile, mission_from_file
 from .model import Mission, Stop
 from .solution import MissionSolution
 from .solve import solve_mission
 
-__all__ = ["Mission", "MissionSolution", "Stop", "solve_mission"]
+__all__ = ["Mission", "MissionFile", "MissionSolution", "Stop", "mission_from_file", "solve_mission"]

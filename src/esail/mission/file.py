@@ -15,7 +15,8 @@
     body = "earth"
     event = "flyby"
 
-:func:`mission_from_file` reads one (docs/missions.md has every key, its unit and its default);
+:func:`mission_from_file` reads one (docs/missions.md has every key, its unit and its default)
+and ``mission_from_file(path).solve()`` solves it;
 :func:`mission_from_dict` checks an already-parsed table. Unknown keys are refused with the
 known ones, types are checked before anything is built, and every error names where it
 is: the file, then the stop (``stop 2 (leg 2's target): stay_min_days = 'x': ...``) or the table
@@ -74,6 +75,16 @@ class MissionFile:
                              f"method's; drop --method, or set name = \"{name}\" and its settings in the file.")
         settings = _method_settings(chosen, self.method_settings, "method")
         return make_method(chosen, **settings)
+
+    def solve(self, method=None, *, max_time_s: float | None = None, progress=None, joint: bool = True):
+        """:func:`esail.mission.solve_mission` with the file's method and budget (``method``:
+        a method object or name instead; ``max_time_s``: instead of the file's)."""
+        from .solve import solve_mission
+
+        if method is None or isinstance(method, str):
+            method = self.make_method(method)
+        return solve_mission(self.mission, method, max_time_s=max_time_s if max_time_s is not None
+                             else self.max_time_s, progress=progress, joint=joint)
 
 
 EXAMPLES_DIR = Path(__file__).resolve().parent.parent / "data" / "missions"
