@@ -6,7 +6,7 @@ import json
 import pytest
 
 from esail.epochs import parse_epoch
-from esail.errors import InputError, UnknownBodyError
+from esail.errors import InputError
 from esail.methods import Direct, Hybrid
 from esail.mission import Mission
 from esail.mission.file import examples, mission_from_dict, mission_from_file
@@ -171,12 +171,10 @@ def test_the_missions_own_refusals_name_the_file_and_the_stop(tmp_path, text, wo
     refused(tmp_path, text, *words)
 
 
-def test_an_unknown_body_names_its_stop_and_keeps_the_suggestions(tmp_path):
+def test_an_unknown_body_names_the_file_its_stop_and_the_suggestions(tmp_path):
     path = write(tmp_path, 'depart = "2029-01-01"\n[[stop]]\nbody = "didymos"\n[[stop]]\nbody = "bennnu"\n')
-    with pytest.raises(UnknownBodyError) as err:
-        mission_from_file(path)
-    assert "stop 2 (leg 2's target): unknown body 'bennnu'" in str(err.value)
-    assert "Bennu" in err.value.suggestions
+    message = refused(tmp_path, path.read_text(), "stop 2 (leg 2's target): unknown body 'bennnu'", "Bennu")
+    assert message.count("stop 2") == 1
 
 
 @pytest.mark.parametrize("content, name, words", [
