@@ -12,9 +12,9 @@ from .common import EXIT_NOT_CONVERGED, EXIT_NOT_VERIFIED, console, escape, hand
 
 DEFAULT_MISSION_MAX_TIME_S = 300.0
 """Wall-time budget of ``esail mission`` when neither --max-time nor the file's
-``[method] max_time_s`` gives one: the bundled examples solve in 20 to 90 s on the 2-core
-machine (docs/missions.md), a mission of more legs or harder dates takes longer; the chained
-legs may use JOINT_SHARE of it, the joint NLP the rest."""
+``[method] max_time_s`` gives one: the bundled examples take 15 to 36 s on the 2-core
+machine (docs/missions.md), a mission of more legs or harder dates longer; the chained legs
+may use JOINT_SHARE of it, the joint NLP the rest."""
 
 
 WIDE = 100
