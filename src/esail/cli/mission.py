@@ -154,9 +154,10 @@ def _print(sol, paths: dict, notes: list) -> None:
     c = console()
     m = sol.mission
     wide = c.width >= WIDE
-    # One space between columns and no vertical rules: ten columns fit 80 terminal columns.
+    # One space between columns (the box's blank rule, no padding): a leg to a 7-letter
+    # asteroid with a 4-digit flight time fits 80 terminal columns whole.
     legs = Table(title=escape(f"{m.label()}  ({m.sail.describe()})"), box=box.SIMPLE_HEAD,
-                 padding=(0, 1, 0, 0), show_edge=False, caption="dates TDB; miss: the re-integrated arrival's position miss, km" + (", velocity, m/s" if wide else " (the velocity miss: --json)"))
+                 padding=0, show_edge=False, caption="dates TDB; miss: the re-integrated arrival's position miss, km" + (", velocity, m/s" if wide else " (the velocity miss: --json)"))
     columns = [("leg", "right"), ("from", "left"), ("to", "left"), ("kind", "left"),
                ("departure", "left"), ("arrival", "left"), ("days", "right"), ("verified", "left"),
                ("miss km" if wide else "miss", "right")] + ([("miss m/s", "right")] if wide else [])
@@ -172,8 +173,7 @@ def _print(sol, paths: dict, notes: list) -> None:
     c.print(legs)
     rows = event_rows(sol)
     if rows:
-        events = Table(title="Events", box=box.SIMPLE_HEAD, padding=(0, 1, 0, 0),
-                       show_edge=False)
+        events = Table(title="Events", box=box.SIMPLE_HEAD, padding=0, show_edge=False)
         for name in ("stop", "body", "kind", "value", "limit", "holds"):
             events.add_column(name, justify="right" if name == "stop" else "left")
         for row in rows:
