@@ -12,7 +12,8 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
-from ..problem import EPHEMERIS_MARGIN_DAYS, MIN_TF_DAYS, Rendezvous
+from ..epochs import et_to_iso
+from ..problem import DEFAULT_MAX_DAYS, EPHEMERIS_MARGIN_DAYS, MIN_TF_DAYS, Rendezvous
 from ..units import DAY_S
 from .events import FLYBY_EXCESS_BOUND_KM_S
 
@@ -49,17 +50,17 @@ def span_end(mission, k: int) -> float:
     return min(mission.bodies[k].span[1], mission.bodies[k + 1].span[1]) - LEG_SPAN_MARGIN_DAYS * DAY_S
 
 
-def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=None, used_days=0.0,
-              arrive=None):
+def chain_leg(mission, k: int, depart_et: float, *, vinf_max=None, vinf_vector=None, arrive=None,
+              max_days=None):
     """Leg k alone, leaving at ``depart_et`` (leg 0: the mission's departure, its window and
-    excess), within what is left of the mission's ``max_days`` after ``used_days``."""
-    left = mission.max_days_used - used_days
+    excess), its flight time bounded by ``max_days`` (None: a single leg's own bound), within
+    the ephemerides' span."""
     room = (span_end(mission, k) - (mission.window_et[1] if k == 0 and mission.window_et else depart_et)) / DAY_S
-    max_days = _floor_days(min(left, room))
+    max_days = _floor_days(min(DEFAULT_MAX_DAYS if max_days is None else max_days, room))
     if max_days <= MIN_TF_DAYS:
-        raise InputError(f"leg {k + 1} ({mission.bodies[k].name} -> {mission.bodies[k + 1].name}): no time "
-                         f"left ({max_days:.1f} days of the mission's max_days = {mission.max_days_used:g}); "
-                         "raise max_days or shorten the stays.")
+        raise InputError(f"leg {k + 1} ({mission.bodies[k].name} -> {mission.bodies[k + 1].name}): it would "
+                         f"leave {et_to_iso(depart_et, seconds=False)} with {max_days:.1f} days left for it; "
+                         "raise max_days, shorten the stays or choose an earlier departure.")
     if k == 0:
         return _leg(mission, 0, mission.et0, window=mission.window_et, vinf_max=mission.vinf_depart_km_s,
                     max_days=max_days, arrive=arrive)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .. import budget
 from ..methods.direct.transcription import NX, _ends, boundary_layout, lift, unlift, uses_lifted_controls
-from ..units import DAY_S, TU_DAYS, TU_S, VU_KM_S
+from ..units import DAY_S, TU_S, VU_KM_S
 from .legs import chain_leg, joint_leg
 from .solution import MissionSolution
 
@@ -88,17 +88,16 @@ def _chain_record(chained: MissionSolution) -> dict:
 def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) -> MissionSolution:
     """The legs one after another, each leaving where and when the last one's event says."""
     run = budget.current()
-    legs, used = [], 0.0
+    legs = []
     depart_et, excess = mission.et0, {}
     status = "chained"
     for k in range(mission.legs):
         # A small-body flyby flown as a rendezvous: a feasible flyby (zero excess, velocity
         # continuous) from which the next leg starts on the body's own orbit.
         as_rendezvous = rendezvous_flybys and k < mission.legs - 1 and mission.events[k].kind == "flyby"
-        prob = chain_leg(mission, k, depart_et, used_days=used, arrive="rendezvous" if as_rendezvous else None,
-                         **excess)
-        run.stage(f"mission: leg {k + 1} of {mission.legs} alone ({prob.label()})")
-        sol = method.solve(prob)
+        used = (depart_et - mission.et0) / DAY_S if k else 0.0
+        sol = _chain_leg_solved(mission, k, depart_et, method, mission.max_days_used - used,
+                                arrive="rendezvous" if as_rendezvous else None, **excess)
         legs.append(sol)
         if not (sol.converged or sol.verified):
             status = f"leg {k + 1} flown alone did not converge ({sol.solver_status})"
@@ -107,11 +106,9 @@ def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) ->
             break
         event = mission.events[k]
         arrival = sol.arrival_et
-        used = (arrival - legs[0].departure_et) / DAY_S
         gap_lo, _ = event.gap_bounds_tu(mission.max_days_used)
         depart_et = arrival + gap_lo * TU_S
-        body = mission.bodies[k + 1]
-        _, v_body = body.state(arrival)
+        _, v_body = mission.bodies[k + 1].state(arrival)
         vinf = (np.asarray(sol.x_nodes)[-1, 3:6] - np.asarray(v_body)) * VU_KM_S
         if event.kind == "flyby" and not as_rendezvous:
             excess = {"vinf_vector": tuple(float(c) for c in vinf), "vinf_max": None}
@@ -119,7 +116,6 @@ def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) ->
             excess = {"vinf_vector": None, "vinf_max": float(np.linalg.norm(vinf))}
         else:
             excess = {}
-        used += gap_lo * TU_DAYS
         if run.expired():
             status = "gave up: the time budget was spent during the chained legs"
             break
@@ -131,6 +127,34 @@ def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) ->
     if result.complete:
         result.verify()
     return result
+
+
+def _chain_leg_solved(mission, k, depart_et, method, left_days, **leg):
+    """Leg k flown alone, its flight time bounded by what the mission's max_days leaves it;
+    one that does not converge so is flown again with a single leg's own bound (or the other
+    way round when nothing is left). A far leg's solve depends on the bound: Earth -> Mars
+    gravity assist -> Jupiter flyby, 2029-01-01: the Jupiter leg converged bounded by the
+    7108 d the mission left it, and stopped at its iteration cap with 7300 d; the tour
+    Apophis -> Bennu -> Ryugu came to 1250.14 d with max_days 2000 against 713.59 d unbounded."""
+    from ..errors import InputError
+
+    run = budget.current()
+    bounds = [left_days, None] if left_days > 2.0 else [None]
+    sol = None
+    for bound in bounds:
+        try:
+            prob = chain_leg(mission, k, depart_et, max_days=bound, **leg)
+        except InputError:
+            if bound is None or len(bounds) == 1:
+                raise
+            continue
+        run.stage(f"mission: leg {k + 1} of {mission.legs} alone ({prob.label()})")
+        attempt = method.solve(prob)
+        if sol is None or attempt.rank < sol.rank:
+            sol = attempt
+        if sol.verified or run.expired():
+            break
+    return sol
 
 
 def event_records(sol: MissionSolution) -> list[dict]:
