@@ -107,11 +107,15 @@ class MissionSolution:
 
     def table(self) -> list[dict]:
         """One row per leg: from, to, departure, arrival, days, arrival kind, verified, miss."""
+        from .legs import arrival_kind
+
         rows = []
         for i, leg in enumerate(self.legs):
             v = leg.verification or {}
-            rows.append({"leg": i + 1, "from": leg.problem.dep_body.name, "to": leg.problem.tgt_body.name,
-                         "arrive": leg.problem.arrival_boundary.kind,
+            # (From the mission, not the leg's problem: an unconverged far leg may hand back
+            # its continuation stage, whose arrival is a circular orbit.)
+            rows.append({"leg": i + 1, "from": self.mission.bodies[i].name, "to": self.mission.bodies[i + 1].name,
+                         "arrive": arrival_kind(self.mission, i),
                          "departure_tdb": et_to_iso(leg.departure_et, seconds=False),
                          "arrival_tdb": et_to_iso(leg.arrival_et, seconds=False),
                          "tf_days": leg.tf_days, "segments": len(leg.kappa),
