@@ -218,6 +218,17 @@ def _arrows_2d(ax, d: PlotData, span_au: float):
 
 
 # ------------------------------------------------------------------ histories
+def break_wraps(t, angle_deg, jump_deg: float = 180.0):
+    """(t, angle) with NaN inserted where the angle jumps by more than ``jump_deg``: clock
+    angles near +-180 deg wrap, and a line broken there reads better than a vertical jump."""
+    t = np.asarray(t, dtype=float)
+    angle = np.asarray(angle_deg, dtype=float)
+    idx = np.flatnonzero(np.abs(np.diff(angle)) > jump_deg) + 1
+    if idx.size == 0:
+        return t, angle
+    return np.insert(t, idx, np.nan), np.insert(angle, idx, np.nan)
+
+
 def controls(source, *, figsize=FIGSIZE):
     """Throttle kappa, pitch and clock angles (deg) against days from departure (piecewise
     constant per segment, RTN frame)."""
@@ -235,16 +246,7 @@ def controls(source, *, figsize=FIGSIZE):
         axs[1].legend(fontsize=7, loc="best")
     axs[1].set_ylim(-3, 93)
     axs[1].set_yticks([0, 30, 60, 90])
-    # Clock angles near +-180 deg wrap: break the line there instead of drawing a vertical jump.
-    clock = d.clock_deg.copy()
-    jumps = np.abs(np.diff(clock)) > 180.0
-    clock_plot = clock.astype(float)
-    t_plot = d.t_days.astype(float)
-    if np.any(jumps):
-        idx = np.flatnonzero(jumps) + 1
-        clock_plot = np.insert(clock_plot, idx, np.nan)
-        t_plot = np.insert(t_plot, idx, np.nan)
-    axs[2].plot(t_plot, clock_plot, color="#264653")
+    axs[2].plot(*break_wraps(d.t_days, d.clock_deg), color="#264653")
     axs[2].set_ylabel("clock [deg]")
     axs[2].set_ylim(-190, 190)
     axs[2].set_yticks([-180, -90, 0, 90, 180])

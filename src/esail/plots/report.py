@@ -254,37 +254,43 @@ FIGURES = (trajectory_figure, top_view_figure, controls_figure, states_figure, t
 
 def report_html(source, *, per_segment: int = 24) -> str:
     """The report as one HTML string (a Solution or its PlotData)."""
-    import plotly
-    from plotly.offline import get_plotlyjs
-
-    from .._version import __version__
-
     d = source if isinstance(source, PlotData) else from_solution(source, per_segment=per_segment)
     verified = bool(d.verification and d.verification.get("passed"))
     rows = []
     for key, value in d.summary.items():
         cls = ' class="ok"' if key == "verdict" and verified else ' class="bad"' if key == "verdict" else ""
         rows.append(f"<tr><th>{html.escape(key)}</th><td{cls}>{html.escape(str(value))}</td></tr>")
-    plots = []
-    for i, make in enumerate(FIGURES):
-        fig = make(d)
-        plots.append('<div class="plot">' + fig.to_html(
-            full_html=False, include_plotlyjs=False, include_mathjax=False,
-            div_id=f"plot-{make.__name__.removesuffix('_figure')}", config=CONFIG) + "</div>")
-    title = html.escape(f"esail: {d.title}")
+    plots = [plot_div(make(d), f"plot-{make.__name__.removesuffix('_figure')}") for make in FIGURES]
+    return page(d.title, f'<p class="sub">{html.escape(d.sail_text)}; states heliocentric ECLIPJ2000, '
+                "epochs TDB; curves re-integrated from the solution's own nodes and controls (DOP853).</p>",
+                ['<table class="summary">', *rows, "</table>", *plots])
+
+
+def plot_div(fig, div_id: str) -> str:
+    """One plotly figure as a report section (plotly.js is embedded once, by :func:`page`)."""
+    return '<div class="plot">' + fig.to_html(full_html=False, include_plotlyjs=False, include_mathjax=False,
+                                              div_id=div_id, config=CONFIG) + "</div>"
+
+
+def page(heading: str, sub: str, body: list, css: str = "") -> str:
+    """A self-contained report page: ``heading`` (text), ``sub`` and ``body`` (HTML), plotly.js
+    embedded, ``css`` added to the report's style sheet."""
+    import plotly
+    from plotly.offline import get_plotlyjs
+
+    from .._version import __version__
+
     return "\n".join([
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
-        f"<title>{title}</title>",
-        f"<style>{_CSS}</style>",
+        f"<title>{html.escape(f'esail: {heading}')}</title>",
+        f"<style>{_CSS}{css}</style>",
         f'<script type="text/javascript">{get_plotlyjs()}</script>',
         "</head><body>",
-        f"<h1>{html.escape(d.title)}</h1>",
-        f'<p class="sub">{html.escape(d.sail_text)}; states heliocentric ECLIPJ2000, epochs TDB; '
-        "curves re-integrated from the solution's own nodes and controls (DOP853).</p>",
-        '<table class="summary">', *rows, "</table>",
-        *plots,
+        f"<h1>{html.escape(heading)}</h1>",
+        sub,
+        *body,
         f"<footer>esail {html.escape(__version__)}, plotly {html.escape(plotly.__version__)} "
         "(embedded: this file works offline).</footer>",
         "</body></html>",
