@@ -33,7 +33,7 @@ import numpy as np
 from ..epochs import et_to_iso
 from ..errors import InputError
 from ..units import DAY_S
-from .data import PlotData, from_solution
+from .data import from_solution
 
 MISSION_FIGURES = ("mission_path", "mission_3d", "mission_histories")
 LEG_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf",
@@ -51,17 +51,10 @@ STAY_SAMPLES = 60
 CROWDED_DAYS_FRACTION = 0.2
 """Events closer in time than this fraction of the mission get their history labels on one
 line, turned upright: a three-line label at 7 pt is about a fifth of the 6.9 in wide axes."""
-LABEL_OFFSET_PT = 34.0
-"""How far an encounter's label sits from its marker (points), outward from the Sun: on Earth
--> Mars -> Earth (3.3 AU wide at 7 in) this clears the 2.2 pt path lines and the orbits."""
-CROWD_FRACTION = 0.08
-"""Encounters closer than this fraction of the view's span (a return to the departure body a
-few years on, say) fan their labels out by ``FAN_DEG`` each, so that they do not overprint."""
-FAN_DEG = 50.0
-OUTER_FRACTION = 0.6
-"""An encounter farther from the view's centre than this fraction of its half-span is
-labelled inward: outward, the label of Mars at 1.5 AU on Earth -> Mars -> Earth ran into the
-title."""
+LABEL_OFFSET_PT = 30.0
+"""How far an encounter's label sits from its marker (points), joined to it by a thin line:
+far enough to clear the marker and the 2.2 pt path lines through it."""
+LABEL_DIRECTIONS = 12
 
 
 @dataclass
@@ -118,7 +111,7 @@ class MissionData:
     total_days: float
     verdict: str
     verified: bool
-    legs: list                     # PlotData per leg
+    legs: list                     # esail.plots.data.PlotData per leg
     offsets_days: list             # each leg's departure, mission elapsed days
     encounters: list               # Encounter: the departure, one per event, the final arrival
     orbits: list                   # (body name, (K, 3) AU): one period of each body
@@ -204,27 +197,68 @@ def _everything(m: MissionData) -> np.ndarray:
     return np.vstack([*(d.r_au for d in m.legs), *(o for _, o in m.orbits), np.zeros((1, 3))])
 
 
-def _label_offsets(m: MissionData, points: np.ndarray) -> list:
-    """Each encounter's label offset (points): outward from the view's centre, or inward for an
-    encounter in the view's outer part (``OUTER_FRACTION``), where an outward label would leave
-    the axes; fanned out when encounters crowd (``CROWD_FRACTION``). ``points``: what the view
-    shows (AU)."""
-    lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
-    centre, reach = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
-    span_au = 2.0 * reach
-    out, placed = [], []
-    for e in m.encounters:
-        p = e.position_au[:2]
-        q = p - centre
-        base = math.atan2(q[1], q[0]) if np.linalg.norm(q) > 1e-9 else math.pi / 2
-        if np.linalg.norm(q) > OUTER_FRACTION * reach:
-            base += math.pi
-        crowd = sum(np.linalg.norm(p - q) < CROWD_FRACTION * span_au for q in placed)
-        placed.append(p)
-        fan = (crowd + 1) // 2 * (1 if crowd % 2 else -1)  # 0, +1, -1, +2, ... steps of FAN_DEG
-        angle = base + math.radians(FAN_DEG) * fan
-        out.append((LABEL_OFFSET_PT * math.cos(angle), LABEL_OFFSET_PT * math.sin(angle)))
-    return out
+def _place_labels(fig, ax, m: MissionData, points: np.ndarray) -> None:
+    """Label every encounter in the top view. Of ``LABEL_DIRECTIONS`` offsets, each label takes
+    the one whose box (measured by the renderer, after the layout) stays inside the axes, off
+    the other markers and the labels already placed, and covers the fewest drawn points
+    (``points``, AU: the paths and orbits); outward from the view's centre on a tie."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()  # the layout and the equal aspect: the data-to-pixel scale
+    to_px = ax.transData.transform
+    frame = ax.get_window_extent(renderer)
+    drawn = to_px(points[:: max(1, len(points) // 4000), :2])
+    markers = to_px(np.array([e.position_au[:2] for e in m.encounters] + [[0.0, 0.0]]))
+    centre = to_px(0.5 * (points[:, :2].min(axis=0) + points[:, :2].max(axis=0)))
+    pad = LABEL_OFFSET_PT / 3.0 * fig.dpi / 72.0  # (markers are about 7 pt across)
+    box_pad = 3.0 * fig.dpi / 72.0  # the box round the text: pad 0.2 of the 7 pt font, and its edge
+    placed = []
+    for j, e in enumerate(m.encounters):
+        colour = m.colour(max(j - 1, 0))  # the leg that arrives there (the first leg at the departure)
+        label = ax.annotate(e.text, e.position_au[:2], xytext=(0, 0), textcoords="offset points", fontsize=7,
+                            gid=f"encounter-label-{j}", zorder=5,
+                            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": colour, "lw": 0.6,
+                                  "alpha": 0.85},
+                            arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.6})
+        outward = markers[j] - centre
+        outward = outward / max(float(np.linalg.norm(outward)), 1e-9)
+        others = np.delete(markers, j, axis=0)
+        best = None
+        for angle in np.radians(np.arange(0.0, 360.0, 360.0 / LABEL_DIRECTIONS)):
+            u = np.array([math.cos(angle), math.sin(angle)])
+            _aim(label, u)
+            label.update_positions(renderer)
+            box = Text.get_window_extent(label, renderer)  # the text alone, not the line to the marker
+            lo, hi = np.array([box.x0, box.y0]) - box_pad, np.array([box.x1, box.y1]) + box_pad
+            outside = float(np.sum(np.maximum(frame.p0 - lo, 0) + np.maximum(hi - frame.p1, 0)))
+            overlap = sum(_overlap(lo, hi, b) for b in placed) / max(box.width * box.height, 1.0)
+            cost = (10.0 * outside + 100.0 * _inside(others, lo - pad, hi + pad) + 100.0 * overlap
+                    + _inside(drawn, lo, hi) - 5.0 * float(u @ outward))
+            if best is None or cost < best[0]:
+                best = (cost, u, (lo, hi))
+        _aim(label, best[1])
+        placed.append(best[2])
+
+
+def _aim(label, u: np.ndarray) -> None:
+    """Put ``label`` ``LABEL_OFFSET_PT`` from its point along the unit vector ``u``, its box
+    growing away from the point."""
+    label.xyann = tuple(u * LABEL_OFFSET_PT)
+    label.set_horizontalalignment("left" if u[0] >= -1e-9 else "right")
+    label.set_verticalalignment("bottom" if u[1] >= -1e-9 else "top")
+
+
+def _inside(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> int:
+    """How many of ``points`` (n, 2) lie in the box from ``lo`` to ``hi``."""
+    return int(np.sum(np.all((points >= lo) & (points <= hi), axis=1)))
+
+
+def _overlap(lo: np.ndarray, hi: np.ndarray, other: tuple) -> float:
+    """The area the box ``lo``..``hi`` shares with ``other`` (lo, hi)."""
+    w = np.minimum(hi, other[1]) - np.maximum(lo, other[0])
+    return float(np.prod(np.maximum(w, 0.0)))
 
 
 # ------------------------------------------------------------------ matplotlib
@@ -249,21 +283,16 @@ def mission_path(source, *, figsize=(7.2, 7.4)):
         e = m.events[k]
         ax.plot(*path[:, :2].T, color=m.colour(k), lw=6, alpha=0.35, solid_capstyle="round",
                 label=f"at {e.body}: {e.details}", gid=f"stay-{k + 1}", zorder=2)
-    for j, (e, offset) in enumerate(zip(m.encounters, _label_offsets(m, _everything(m)))):
-        colour = m.colour(max(j - 1, 0))  # the leg that arrives there (the first leg at the departure)
-        ax.plot(*e.position_au[:2], marker=e.marker, ms=9 if e.marker == "*" else 7, color=colour, mec="k",
-                mew=0.7, ls="none", gid=f"encounter-{j}", zorder=4)
-        ax.annotate(e.text, e.position_au[:2], xytext=offset, textcoords="offset points", fontsize=7,
-                    ha="left" if offset[0] >= 0 else "right", va="bottom" if offset[1] >= 0 else "top",
-                    gid=f"encounter-label-{j}", zorder=5,
-                    bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": colour, "lw": 0.6, "alpha": 0.85},
-                    arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.6})
+    for j, e in enumerate(m.encounters):
+        ax.plot(*e.position_au[:2], marker=e.marker, ms=9 if e.marker == "*" else 7, color=m.colour(max(j - 1, 0)),
+                mec="k", mew=0.7, ls="none", gid=f"encounter-{j}", zorder=4)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [AU]")
     ax.set_ylabel("y [AU]")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), ncol=2, fontsize=7, frameon=False)
     _suptitle(fig, m, "Mission path, top view (ecliptic J2000)")
+    _place_labels(fig, ax, m, _everything(m))
     return fig
 
 
