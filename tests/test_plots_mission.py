@@ -282,7 +282,7 @@ def test_a_gravity_assist_row_shows_the_turn_against_its_limit(sol):
     assert row[7] == f"20.00 ({limit:.2f})" and limit > 20.0
     assert row[8] == f"{record['periapsis_km']:.0f} (7000)" and record["periapsis_km"] > 7000.0
     assert row[9] == "ok"
-    assert mission._details(record) == "v-inf 5.00 km/s, turn 20.0 deg"
+    assert mission._details(record) == f"v-inf 5.00 km/s, turn 20.0 deg (limit {limit:.1f})"
 
 
 # ---------------------------------------------------------------------- in a browser

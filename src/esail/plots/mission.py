@@ -48,9 +48,10 @@ SYMBOLS = {"o": "circle", "s": "square", "^": "triangle-up", "*": "diamond-wide"
 """The same markers in plotly (2-D; a 3-D scatter knows fewer and draws the rest as circles)."""
 SYMBOLS_3D = {"o": "circle", "s": "square", "^": "diamond", "*": "cross", "D": "diamond-open"}
 STAY_SAMPLES = 60
-CROWDED_DAYS_FRACTION = 0.2
+CROWDED_DAYS_FRACTION = 0.27
 """Events closer in time than this fraction of the mission get their history labels on one
-line, turned upright: a three-line label at 7 pt is about a fifth of the 6.9 in wide axes."""
+line, turned upright: the widest line of a label, "rendezvous arrival 2037-03-07" at 7 pt, is
+about a quarter of the 6.6 in wide axes (on a three-asteroid tour, labels 20 % apart touched)."""
 LABEL_OFFSET_PT = 30.0
 """How far an encounter's label sits from its marker (points), joined to it by a thin line:
 far enough to clear the marker and the 2.2 pt path lines through it."""
@@ -140,7 +141,8 @@ def _details(record: dict | None) -> str:
     if record.get("stay_days") is not None:
         return f"stay {record['stay_days']:.1f} d"
     if record.get("turn_deg") is not None:
-        return f"v-inf {record['vinf_in_km_s']:.2f} km/s, turn {record['turn_deg']:.1f} deg"
+        return (f"v-inf {record['vinf_in_km_s']:.2f} km/s, turn {record['turn_deg']:.1f} deg "
+                f"(limit {record['turn_max_deg']:.1f})")
     if record.get("vinf_km_s") is not None:
         return f"v-inf {record['vinf_km_s']:.2f} km/s"
     return ""
