@@ -159,6 +159,28 @@ def test_the_histories_run_on_mission_days_with_a_line_at_each_event(sol, figs):
     assert any("Earth" in t and f"flyby arrival {et_to_iso(sol.arrival_et, seconds=False)}" in t for t in texts)
 
 
+@pytest.mark.parametrize("stretch", [1.0, 2.2, 4.5])
+def test_the_event_labels_of_the_histories_never_overprint(data, stretch):
+    # The same events on a longer time axis crowd together: 504 and 880 days apart are 36 %
+    # of the mission, 17 % at 2.2 times as long, 8 % at 4.5 times.
+    import dataclasses
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.text import Text
+
+    from esail.plots import mission
+
+    fig = mission.mission_histories(dataclasses.replace(data, total_days=data.total_days * stretch))
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw_without_rendering()
+    labels = [t for t in fig.findobj(Text) if t.get_visible() and ("2030-06-19" in t.get_text()
+                                                                    or "2032-11-16" in t.get_text())]
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    assert len(boxes) == 2
+    assert not boxes[0].overlaps(boxes[1]), [t.get_text() for t in labels]
+    assert all(b.y1 <= fig.bbox.y1 for b in boxes)
+
+
 def test_the_figures_save_as_pngs(sol, data, tmp_path):
     from matplotlib.image import imread
 

@@ -48,10 +48,12 @@ SYMBOLS = {"o": "circle", "s": "square", "^": "triangle-up", "*": "diamond-wide"
 """The same markers in plotly (2-D; a 3-D scatter knows fewer and draws the rest as circles)."""
 SYMBOLS_3D = {"o": "circle", "s": "square", "^": "diamond", "*": "cross", "D": "diamond-open"}
 STAY_SAMPLES = 60
-CROWDED_DAYS_FRACTION = 0.27
-"""Events closer in time than this fraction of the mission get their history labels on one
-line, turned upright: the widest line of a label, "rendezvous arrival 2037-03-07" at 7 pt, is
-about a quarter of the 6.6 in wide axes (on a three-asteroid tour, labels 20 % apart touched)."""
+HISTORY_LABEL_ROOM = (0.27, 0.12)
+"""The history labels by how far apart the events are (the smallest gap, as a fraction of the
+mission): at least the first, the full label on three lines (its widest line, "rendezvous
+arrival 2037-03-07" at 7 pt, is about a quarter of the 6.6 in wide axes; on a three-asteroid
+tour, labels 20 % apart touched); at least the second, the body and the date (a tenth);
+closer, the body and the date on one line, turned upright."""
 LABEL_OFFSET_PT = 30.0
 """How far an encounter's label sits from its marker (points), joined to it by a thin line:
 far enough to clear the marker and the 2.2 pt path lines through it."""
@@ -346,6 +348,18 @@ def _history_rows(m: MissionData, k: int):
             ("clock [deg]", *break_wraps(t, d.clock_deg))]
 
 
+def _history_labels(m: MissionData, marks: list) -> tuple[list, bool]:
+    """The labels of the history figures' event lines (lines split by "\\n") and whether they
+    stand upright, by how crowded the events are (``HISTORY_LABEL_ROOM``)."""
+    gaps = np.diff([e.day for e in marks]) / max(m.total_days, 1e-6)
+    room = float(gaps.min()) if gaps.size else 1.0
+    if room >= HISTORY_LABEL_ROOM[0]:
+        return [e.text for e in marks], False
+    if room >= HISTORY_LABEL_ROOM[1]:
+        return [f"{e.body}\n{e.date}" for e in marks], False
+    return [f"{e.body} {e.date}" for e in marks], True
+
+
 def mission_histories(source, *, figsize=(7.6, 7.4)):
     """Distance from the Sun (AU), throttle kappa, pitch and clock (deg, RTN) against mission
     elapsed days, one colour per leg; a dashed line at each event (``gid`` "event-<stop>") and
@@ -376,11 +390,8 @@ def mission_histories(source, *, figsize=(7.6, 7.4)):
     # The labels as the ticks of a top axis: the layout makes room for them, and they never
     # sit on a curve.
     top = axs[0].secondary_xaxis("top")
-    days = [e.day for e, _, _ in marks]
-    if np.any(np.diff(days) < CROWDED_DAYS_FRACTION * max(m.total_days, 1e-6)):
-        top.set_xticks(days, labels=[e.label for e, _, _ in marks], fontsize=7, rotation=90)
-    else:
-        top.set_xticks(days, labels=[e.text for e, _, _ in marks], fontsize=7)
+    labels, upright = _history_labels(m, [e for e, _, _ in marks])
+    top.set_xticks([e.day for e, _, _ in marks], labels=labels, fontsize=7, rotation=90 if upright else 0)
     top.tick_params(length=0)
     for ax in axs:
         ax.grid(alpha=0.3)
@@ -491,21 +502,22 @@ def histories_figure(m: MissionData):
     for i, span in ((2, [-0.05, 1.05]), (3, [-3, 93]), (4, [-190, 190])):
         fig.update_yaxes(range=span, row=i, col=1)
     marks = [(e, "dash") for e in m.events] + [(e, "dot") for e in m.encounters if e.role == "arrival"]
-    crowded = bool(np.any(np.diff([e.day for e, _ in marks]) < CROWDED_DAYS_FRACTION * max(m.total_days, 1e-6)))
-    for e, dash in marks:
+    labels, upright = _history_labels(m, [e for e, _ in marks])
+    for (e, dash), label in zip(marks, labels):
         fig.add_vline(x=e.day, line={"color": "#333", "dash": dash, "width": 1}, row="all", col=1)
         if e.leave_day > e.day:
             fig.add_vrect(x0=e.day, x1=e.leave_day, fillcolor="#999", opacity=0.2, line_width=0, row="all", col=1)
         # Above the top panel (as the matplotlib figure's top axis); upright, inside it, when
-        # the events crowd.
-        text = html.escape(e.label) if crowded else "<br>".join(html.escape(t) for t in e.text.split("\n"))
-        fig.add_annotation(x=e.day, y=1.0, xref="x", yref="paper", text=text, showarrow=False,
-                           textangle=-90 if crowded else 0, yanchor="top" if crowded else "bottom",
-                           xanchor=("right" if e.role == "arrival" else "left") if crowded else "center",
+        # the events crowd; the full label on hover.
+        fig.add_annotation(x=e.day, y=1.0, xref="x", yref="paper", showarrow=False,
+                           text="<br>".join(html.escape(t) for t in label.split("\n")), hovertext=html.escape(e.label),
+                           textangle=-90 if upright else 0, yanchor="top" if upright else "bottom",
+                           xanchor=("right" if e.role == "arrival" else "left") if upright else "center",
                            font={"size": 10}, bgcolor="rgba(255,255,255,0.75)")
     fig.update_xaxes(title_text=f"time from the mission's departure ({m.encounters[0].date}) [days]", row=4, col=1)
     _layout(fig, "Time histories: r, throttle, pitch and clock (RTN)", 860)
-    return fig.update_layout(margin={"t": 60 if crowded else 120})
+    lines = max((t.count("\n") + 1 for t in labels), default=0)
+    return fig.update_layout(margin={"t": 60 if upright else 60 + 20 * lines})
 
 
 MISSION_PLOTS = {"path": path_figure, "path_3d": path_3d_figure, "histories": histories_figure}
