@@ -362,3 +362,25 @@ def test_the_report_renders_offline_in_chromium(report):
     assert traces["path"] >= 9 and traces["histories"] >= 8, traces
     assert any("2030-06-19" in t for t in texts), texts
     assert rows == 3
+
+
+def test_a_mission_stopped_part_way_draws_the_legs_it_has(sol, tmp_path):
+    # A chain whose second leg failed keeps its first: the figures and the report show it,
+    # ending where it got to, and the report says INCOMPLETE.
+    import copy
+
+    from esail.plots import mission
+
+    part = copy.copy(sol)
+    part.legs, part.events, part.verification = sol.legs[:1], [], None
+    part.solver_status = "leg 2 flown alone did not converge (test)"
+    figs = mission.mission_figures(part)
+    ax = figs["mission_path"].axes[0]
+    assert len(_gid(ax, "leg-1")) == 1 and not _gid(ax, "leg-2")
+    assert [e.label for e in mission.mission_data(part).encounters] == [
+        "Earth departure 2029-02-01", "Mars rendezvous arrival 2030-06-19"]
+    hist = [a for a in figs["mission_histories"].axes if a.get_ylabel() == "r [AU]"][0]
+    assert _gid(hist, "arrival")[0].get_xdata()[0] == pytest.approx(sol.legs[0].tf_days, abs=1e-6)
+    assert not _gid(hist, "event-1")
+    text = Path(mission.write_mission_report(part, tmp_path / "part.html")).read_text()
+    assert '<td class="bad">INCOMPLETE: 1 of 2 legs solved' in text

@@ -63,7 +63,7 @@ LABEL_DIRECTIONS = 12
 @dataclass
 class Encounter:
     """A body met on the way: ``role`` "departure", "event" (an intermediate stop) or
-    "arrival" (the last stop); ``kind``: the event's kind, or the arrival boundary's;
+    "arrival" (the last stop, or the end of the last leg flown); ``kind``: the event's kind, or the arrival boundary's;
     ``et`` the epoch there (the arrival at an event), ``leave_et`` the next leg's departure (a
     stay ends then); ``day`` and ``leave_day``: mission elapsed days; ``position_au`` (3,):
     the body then. ``details``: what the event came to, for the label (e.g. "stay 30.0 d")."""
@@ -171,11 +171,10 @@ def mission_data(sol, per_segment: int = 24) -> MissionData:
         if b.departure_et - a.arrival_et > 1e-3 * DAY_S:
             ets = np.linspace(a.arrival_et, b.departure_et, STAY_SAMPLES)
             stays.append((k, np.asarray(a.problem.tgt_body.state(ets)[0])))
-    last = sol.legs[-1]
-    if sol.complete:
-        encounters.append(Encounter(legs[-1].target_name, "arrival", legs[-1].arrival_kind, last.arrival_et,
-                                    last.arrival_et, (last.arrival_et - t0) / DAY_S,
-                                    (last.arrival_et - t0) / DAY_S, np.asarray(legs[-1].target_body_au)))
+    last = sol.legs[-1]  # (of a mission stopped part-way: the end of what was flown)
+    encounters.append(Encounter(legs[-1].target_name, "arrival", legs[-1].arrival_kind, last.arrival_et,
+                                last.arrival_et, (last.arrival_et - t0) / DAY_S,
+                                (last.arrival_et - t0) / DAY_S, np.asarray(legs[-1].target_body_au)))
     orbits, seen = [], set()
     for d in legs:
         for name, orbit in ((d.departure_name, d.departure_orbit_au), (d.target_name, d.target_orbit_au)):
