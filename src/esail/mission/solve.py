@@ -29,6 +29,13 @@ flybys the chain takes 3745.33 d and the joint NLP 2364.55 d (547 + 53 iteration
 rendezvous 3418.98 d and 2971.89 d (142): the joint optimum from the flyby chain is the
 better one."""
 
+JOINT_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
+"""The joint NLP's barrier (a method's own ``ipopt_options`` win): it starts from the chained
+legs, a feasible or nearly feasible point, which the monotone barrier from 1e-4 keeps (as the
+hybrid's WARM_START_IPOPT does for one leg). Earth -> Didymos -> Dionysus -> Ryugu (flybys,
+2029-01-01, 1 mm/s^2): monotone 547 + 53 iterations (one mesh refinement) to 2364.55 d,
+verified; the adaptive barrier from 1e-4 stopped at 2000 iterations, 3232.96 d."""
+
 JOINT_SHARE = 0.6
 """Of a mission's time budget, the share the chained legs may use before the joint NLP."""
 
@@ -240,7 +247,7 @@ def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
     w0 = np.concatenate([_leg_guess(lay, leg, direct) for lay, leg in zip(layouts, starts)])
     opts = ipopt.options(max_iter=direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
                          verbose=direct.verbose, barrier=BARRIER,
-                         extra={"mu_init": 1e-4, **direct.ipopt_options})
+                         extra={**JOINT_IPOPT, **direct.ipopt_options})
     monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
     solver = ca.nlpsol("mission", "ipopt", nlp, {**opts, "iteration_callback": monitor})
     build_s = time.perf_counter() - t_build
