@@ -492,6 +492,8 @@ from .survey import survey_app  # noqa: E402
 from .window import window as _window  # noqa: E402
 
 app.command("window")(_window)
+from .tour import tour as _tour  # noqa: E402
+app.command("tour")(_tour)
 app.add_typer(study_app, name="study")
 app.add_typer(survey_app, name="survey")
 

@@ -380,6 +380,10 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
     on one store split the work instead of solving every case twice. ``force``: solve every case again,
     keeping a stored verified result unless the new one is a verified, shorter flight (and
     warm-starting the chain's next case from whichever is kept).
+
+    A case is a :class:`~esail.sweeps.cases.Case` (solved by :func:`solve_case`), or any object
+    with ``key()``, ``run(warm_json, policy) -> row`` and ``identity() -> row`` (the row's
+    identifying columns), such as a tour's mission (:class:`esail.tour.refine.TourCase`).
     """
     if policy not in POLICIES:
         raise InputError(f"policy={policy!r}: choose one of {', '.join(POLICIES)}.")
@@ -415,7 +419,8 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
             warm = state.warm_json
             if warm is None and state.warm_key is not None:
                 warm = store.solution_json(state.warm_key)
-            token = executor.submit(solve_case, case, warm, policy)
+            own = getattr(case, "run", None)  # a case that solves itself (a tour's mission)
+            token = executor.submit(own, warm, policy) if own else executor.submit(solve_case, case, warm, policy)
             active[token] = state
             stats["submitted"] += 1
             emit("submit", {"case_key": key})
@@ -433,7 +438,7 @@ def run_chains(chains, store, executor, *, policy: str = "fallback", retry_faile
         state = active.pop(token)
         case = state.cases[state.i]
         if row.pop("_lost", False):  # the worker died: keep the case's identity
-            row = {**case_row(case), **row}
+            row = {**(case.identity() if hasattr(case, "identity") else case_row(case)), **row}
         written = store.record(row, keep_better=force)
         stats["finished"] += 1
         stats[row["status"]] += 1
