@@ -45,8 +45,8 @@ def test_beam_keeps_distinct_timed_tours_and_a_wider_beam_is_never_worse():
     bodies = [b for b in bodies if b.name.lower() in names]
     ephems = [b.ephemeris() for b in bodies]
     earth = get_body("earth")
-    wide, n_wide = beam_search(bodies, ephems, earth, WINDOW, 2, SAIL, stay_min_days=30.0, beam=50)
-    narrow, _ = beam_search(bodies, ephems, earth, WINDOW, 2, SAIL, stay_min_days=30.0, beam=1)
+    wide, n_wide = beam_search(ephems, earth, WINDOW, 2, SAIL, stay_min_days=30.0, beam=50)
+    narrow, _ = beam_search(ephems, earth, WINDOW, 2, SAIL, stay_min_days=30.0, beam=1)
     assert n_wide > 4 * 36  # every first leg on the 10-day grid, then the expansions
     assert len(narrow) == 1 and 0 < len(wide) <= 50
     assert wide[0].days <= narrow[0].days
@@ -164,3 +164,26 @@ def test_rerun_on_the_store_skips_the_tours_done_and_ranks_verified_first(tmp_pa
     again = search_tours(["ryugu", "bennu", "apollo"], **kw)
     assert len(calls) == 3  # nothing solved again
     assert again.counts["skipped"] == 3 and [t["total_days"] for t in again.tours] == [902.0, 901.0, 903.0]
+
+
+def test_cli_tour_json_ranks_the_stored_tours(tmp_path, monkeypatch):
+    from esail.tour import refine
+
+    def fake_run(self, warm_json=None, policy=None):
+        return {**self.identity(), "status": "verified", "verified": 1, "converged": 1,
+                "tf_days": 1000.0 + len(self.sequence)}
+
+    monkeypatch.setattr(refine.TourCase, "run", fake_run)
+    path = tmp_path / "mine.csv"
+    path.write_text("\n".join([HEADER, *_bundled_rows("ryugu", "bennu", "apollo")]) + "\n")
+    args = ["tour", "--catalog", str(path), "--start-between", "2029-01-01", "2029-12-31", "--visits", "2",
+            "--finalists", "2", "--workers", "1", "--store", str(tmp_path / "t.sqlite"), "--json"]
+    res = CliRunner().invoke(app, args)
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.stdout)
+    assert out["counts"]["finished"] == 2 and len(out["tours"]) == 2
+    assert [t["rank"] for t in out["tours"]] == [1, 2]
+    assert out["tours"][0]["total_days"] <= out["tours"][1]["total_days"]
+    assert all(len(t["sequence"]) == 2 and len(t["estimate_legs"]) == 2 for t in out["tours"])
+    res = CliRunner().invoke(app, args[:-1])  # the table, from the store
+    assert res.exit_code == 0 and "2 from the store" in res.stdout

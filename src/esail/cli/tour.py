@@ -31,7 +31,7 @@ def tour(
     store_path: Optional[str] = typer.Option(None, "--store", help="SQLite result store (created if missing; re-run to resume)."),
     workers: Workers = None,
     scheduler: Scheduler = None,
-    max_time: float = typer.Option(DEFAULT_MAX_TIME_S, "--max-time", help="Wall-time budget of each finalist's mission solve, seconds."),
+    max_time: Optional[float] = typer.Option(None, "--max-time", help=f"Wall-time budget of each finalist's mission solve, seconds (default {DEFAULT_MAX_TIME_S:g} s per visit)."),
     retry_failed: bool = typer.Option(False, "--retry-failed", help="Re-solve finalists stored as failed."),
     json_out: bool = typer.Option(False, "--json", help="Print the whole result as JSON."),
 ):
@@ -53,6 +53,8 @@ def tour(
         check_path(store_path)
     check_executor_args(scheduler, workers)
     sw.refuse_workers_with_scheduler(scheduler, workers is not None)
+    if max_time is None:
+        max_time = DEFAULT_MAX_TIME_S * max(1, visits)  # a mission's legs are each as costly as a transfer
     if not (max_time > 0):
         raise InputError(f"--max-time {max_time!r}: give a positive number of seconds.")
     sail = make_sail(kind, ac_mm_s2=ac, throttle=throttle, alpha_max_deg=alpha_max)

@@ -9,11 +9,15 @@ of the sail's is the estimate (time beyond T_h buys the phase change: a longer f
 dive inside or climb outside for a while). No Lambert problem is solved; one call costs a
 vector of Kepler states (~0.3 ms).
 
-Measured against the default method's verified single-leg optima on 17 legs (10 Earth ->
-asteroid in 2029, 7 asteroid -> asteroid in 2030-2032, a_c = 1 mm/s^2; bench/tour_estimate.py):
-Spearman rank correlation 0.67 (eq. 4.51 alone: 0.65), median estimate/optimum 0.97, median
-|log ratio| 0.31. That is a pruning estimate, not a ranking: the search keeps a wide beam and
-refines several finalists with the real NLP. Units: epochs TDB s past J2000, days.
+Measured against the default method's verified single-leg optima on 22 legs (10 Earth ->
+asteroid in 2029, 12 asteroid -> asteroid in 2030-2032, a_c = 1 mm/s^2; bench/tour_estimate.py):
+Spearman rank correlation 0.73 (eq. 4.51 alone: 0.67), median estimate/optimum 1.11, but
+from 0.28 (Earth -> Apophis) to 1.87 (Eros -> Apophis). That is a pruning estimate, not a
+ranking: the search keeps a wide beam and refines several finalists with the real NLP.
+Estimates tried and dropped on the same sample (docs/tour.md): a double integrator closing the
+state gap to the target (Spearman <= 0.45), the same linearised about the departure orbit with
+a Kepler state-transition Gramian (<= 0.38), and a Bezier solve of degree 8 (0.9 s a leg, 10
+of 17 legs not converged). Units: epochs TDB s past J2000, days.
 """
 
 from __future__ import annotations
@@ -25,9 +29,10 @@ import numpy as np
 from ..units import DAY_S, TU_DAYS
 
 PHASE_SLACK = 2.0
-"""Radians of phase the sail can make up per T_h of extra flight time. Of 0.5, 1, 2, 4, 8 on
-the sample above, 2 gave the best rank correlation with an unbiased scale (0.5: 0.50 and
-1.5x too long; 4: 0.70 but 0.82x; 8: 0.67, 0.65x)."""
+"""Radians of phase the sail can make up per T_h of extra flight time. On the sample above,
+0.5, 1, 2, 4, 8 gave rank correlations 0.68, 0.69, 0.73, 0.73, 0.70 and median
+estimate/optimum 1.50, 1.35, 1.11, 0.92, 0.75: 2 ranks as well as any and errs long, so the
+next leg's departure date is not taken too early."""
 
 MIN_LEG_DAYS = 30.0
 SEARCH_DAYS = 2000.0

@@ -102,10 +102,11 @@ def _bodies(catalog) -> list[TourBody]:
     return out
 
 
-def beam_search(bodies, ephems, start_eph, window, visits, sail, *, event="rendezvous", stay_min_days=0.0,
+def beam_search(ephems, start_eph, window, visits, sail, *, event="rendezvous", stay_min_days=0.0,
                 beam=DEFAULT_BEAM, step_days=DEFAULT_STEP_DAYS, waits_days=DEFAULT_WAITS_DAYS,
                 max_days=None, per_sequence=PER_SEQUENCE, on_level=None) -> tuple[list, int]:
-    """Stages 1-2: (complete partial tours best first, number of leg estimates)."""
+    """Stages 1-2 over the bodies ``ephems`` (their indices make the tours): (complete
+    partial tours best first, number of leg estimates)."""
     from ..sweeps.cases import date_grid
 
     flyby = event == "flyby"
@@ -213,7 +214,7 @@ def search_tours(catalog=None, *, start: str = "earth", start_between, visits: i
     check_executor_args(scheduler, workers)
     ephems = [b.ephemeris() for b in bodies]
 
-    level, n_est = beam_search(bodies, ephems, start_eph, window, visits, sail, event=event,
+    level, n_est = beam_search(ephems, start_eph, window, visits, sail, event=event,
                                stay_min_days=float(stay_min_days), beam=beam, step_days=step_days,
                                waits_days=waits_days, max_days=max_days, on_level=on_level)
     t_beam = time.perf_counter() - t0
