@@ -50,8 +50,8 @@ class Stop:
     "gravity-assist" (a planet, unpowered, periapsis at least ``rp_min_km``; default
     :data:`esail.mission.events.RP_MIN_FACTOR` equatorial radii). The last stop is the arrival:
     "rendezvous" or "flyby", without a stay; ``vinf_max_km_s`` bounds a final flyby's arrival
-    excess (an Earth entry, say). ``elements`` (an orbital-elements file, or its table as a dict) or ``kernel`` (an SPK)
-    define a body the catalogue lacks, as for ``esail transfer``."""
+    excess (an Earth entry, say). ``elements`` (an orbital-elements file, or its table as a
+    dict) or ``kernel`` (an SPK) define a body the catalogue lacks, as for ``esail transfer``."""
 
     body: str
     event: str = "rendezvous"
@@ -172,7 +172,7 @@ class Mission:
                 from ..ephemeris.elements import elements_from_mapping, load_elements_file
 
                 if isinstance(stop.elements, dict):  # the elements themselves (a tour's catalogue row)
-                    return elements_from_mapping(stop.elements, where=f"{where}: elements: ")
+                    return elements_from_mapping(stop.elements, where="elements: ")
                 return load_elements_file(stop.elements)
             return get_body(name, kernel=stop.kernel if stop is not None else None)
         except InputError as exc:
