@@ -39,6 +39,34 @@ def test_estimate_orders_a_short_and_a_long_leg_and_is_within_a_factor_two():
     assert 353.9 / 2 < ryugu < 353.9 * 2 and 1312.0 / 2 < icarus < 1312.0 * 2
 
 
+def test_batched_estimate_is_the_one_leg_estimate_of_each_target():
+    """leg_days_many's arrays (Kepler's equation for a whole catalogue at once, eq. 4.51 as
+    arrays) give what the ephemerides and esail.methods.guess give body by body."""
+    import numpy as np
+
+    from esail.methods.guess import flight_time_estimate
+    from esail.tour.estimate import Fleet, _eq_4_51_tu, leg_days_many
+    from esail.units import AU_KM, VU_KM_S
+
+    names = ["dionysus", "bennu", "psyche", "kamo'oalewa", "mars"]  # e = 0.54 .. 0.1, and a planet
+    bodies = [get_body(n) for n in names]
+    fleet = Fleet(bodies)
+    ets = parse_epoch("2030-03-01") + np.array([[0.0, 4e7, 2e8]] * len(names))
+    pos = fleet.positions(range(len(names)), ets)
+    r, v = fleet.states(range(len(names)), ets[0, 1])
+    for k, b in enumerate(bodies):
+        assert np.abs(pos[k] - b.state(ets[k])[0]).max() * AU_KM < 1e-3  # km: a metre
+        rk, vk = b.state(ets[0, 1])
+        assert np.abs(r[k] - rk).max() * AU_KM < 1e-3 and np.abs(v[k] - vk).max() * VU_KM_S < 1e-6  # km/s
+    earth, et = get_body("earth"), parse_epoch("2029-07-01")
+    r0, v0 = earth.state(et)
+    rf, vf = fleet.states(range(len(names)), et)
+    assert np.allclose(_eq_4_51_tu(r0, v0, rf, vf, SAIL.ac),
+                       [flight_time_estimate(r0, v0, rf[k], vf[k], SAIL.ac) for k in range(len(names))], rtol=1e-12)
+    many = leg_days_many(earth, fleet, range(len(names)), et, SAIL)
+    assert list(many) == [leg_days(earth, b, et, SAIL) for b in bodies]
+
+
 def test_beam_keeps_distinct_timed_tours_and_a_wider_beam_is_never_worse():
     names = ["ryugu", "bennu", "apollo", "kamo'oalewa"]
     bodies = read_catalog("bundled")
@@ -121,7 +149,6 @@ def solved_store(tmp_path_factory):
     return tmp, kw, first
 
 
-@pytest.mark.slow
 def test_finalist_is_solved_verified_into_the_store_and_a_rerun_skips_it(solved_store):
     tmp, kw, first = solved_store
     assert first.counts.get("finished") == 1 and first.counts.get("skipped", 0) == 0

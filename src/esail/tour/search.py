@@ -1,7 +1,7 @@
 """The tour search: which N catalogue bodies to visit, in which order, from when.
 
 1. **Estimate** every first leg (start -> each body) on a grid of departure dates across the
-   window, with :func:`esail.tour.estimate.leg_days` (no NLP: ~0.3 ms a leg).
+   window, with :func:`esail.tour.estimate.leg_days` (no NLP; a whole catalogue in one array operation).
 2. **Beam**: extend each partial tour by every body not yet visited, leaving after the stay
    and optionally waiting longer (``waits_days``: the estimate picks the wait that arrives
    first); keep the ``beam`` partial tours with the shortest estimated duration so far (at
@@ -20,12 +20,13 @@ from __future__ import annotations
 
 import math
 import time
+
+import numpy as np
 from dataclasses import dataclass, field
 
 from ..errors import InputError
 from ..units import DAY_S
 from .catalog import TourBody, read_catalog
-from .estimate import leg_days
 from .refine import EVENTS, TourCase
 
 DEFAULT_BEAM = 200
@@ -109,24 +110,27 @@ def beam_search(ephems, start_eph, window, visits, sail, *, event="rendezvous", 
     partial tours best first, number of leg estimates)."""
     from ..sweeps.cases import date_grid
 
+    from .estimate import Fleet, leg_days_many
+
     flyby = event == "flyby"
+    fleet = Fleet(ephems)
     count = 0
 
-    def estimate(a, b, et):
+    def estimate(dep_eph, targets, et):
         nonlocal count
-        count += 1
+        count += len(targets)
         try:
-            return leg_days(a, b, et, sail, flyby=flyby)
-        except InputError:  # beyond an ephemeris' span: no such leg
-            return math.inf
+            return leg_days_many(dep_eph, fleet, targets, et, sail)
+        except InputError:  # beyond an ephemeris' span: no such legs
+            return np.full(len(targets), math.inf)
 
     dates = date_grid(window[0], window[1], step_days, names=("start_between", "start_between", "step_days"))
+    everyone = list(range(len(ephems)))
     level = []
-    for j, eph in enumerate(ephems):
-        for d in dates:
-            T = estimate(start_eph, eph, d)
+    for d in dates:
+        for j, T in zip(everyone, estimate(start_eph, everyone, d)):
             if math.isfinite(T):
-                level.append(Partial((j,), d, d + T * DAY_S, ((None, j, d, T),)))
+                level.append(Partial((j,), d, d + T * DAY_S, ((None, j, d, float(T)),)))
     level = _keep(level, beam, per_sequence, max_days)
     if on_level:
         on_level(1, len(level), count)
@@ -135,17 +139,19 @@ def beam_search(ephems, start_eph, window, visits, sail, *, event="rendezvous", 
         grown = []
         for p in level:
             here = p.visits[-1]
-            for j, eph in enumerate(ephems):
-                if j in p.visits:
-                    continue
-                best = None
-                for w in (waits_days if not flyby else (0.0,)):
-                    dep = p.arrive_et + gap + w * DAY_S
-                    T = estimate(ephems[here], eph, dep)
-                    if math.isfinite(T) and (best is None or dep + T * DAY_S < best[0]):
-                        best = (dep + T * DAY_S, dep, T)
-                if best is not None:
-                    grown.append(Partial(p.visits + (j,), p.depart_et, best[0], p.legs + ((here, j, best[1], best[2]),)))
+            todo = [j for j in everyone if j not in p.visits]
+            best = np.full(len(todo), math.inf)
+            dep_of, T_of = np.zeros(len(todo)), np.zeros(len(todo))
+            for w in (waits_days if not flyby else (0.0,)):
+                dep = p.arrive_et + gap + w * DAY_S
+                T = estimate(ephems[here], todo, dep)
+                arrive = dep + T * DAY_S
+                better = arrive < best  # a later wait only when it arrives strictly earlier
+                best[better], dep_of[better], T_of[better] = arrive[better], dep, T[better]
+            for m, j in enumerate(todo):
+                if math.isfinite(best[m]):
+                    grown.append(Partial(p.visits + (j,), p.depart_et, float(best[m]),
+                                         p.legs + ((here, j, float(dep_of[m]), float(T_of[m])),)))
         level = _keep(grown, beam, per_sequence, max_days)
         if on_level:
             on_level(k, len(level), count)
