@@ -214,3 +214,12 @@ def test_cli_tour_json_ranks_the_stored_tours(tmp_path, monkeypatch):
     assert all(len(t["sequence"]) == 2 and len(t["estimate_legs"]) == 2 for t in out["tours"])
     res = CliRunner().invoke(app, args[:-1])  # the table, from the store
     assert res.exit_code == 0 and "2 from the store" in res.stdout
+
+
+def test_the_same_tours_on_a_local_dask_cluster_as_in_this_process():
+    kw = dict(start_between=("2029-06-01", "2029-09-01"), visits=1, finalists=2, joint=False)
+    here = search_tours(["ryugu", "bennu"], workers=1, **kw)
+    there = search_tours(["ryugu", "bennu"], workers=2, **kw)
+    assert [t["status"] for t in here.tours] == ["verified", "verified"]
+    assert [(t["sequence"], t["total_days"], t["departure_tdb"]) for t in there.tours] == \
+        [(t["sequence"], t["total_days"], t["departure_tdb"]) for t in here.tours]
