@@ -71,13 +71,13 @@ def read_catalog(source: str | Path = BUNDLED, *, name: str = "--catalog") -> li
                          "and optionally number, source_url.")
     bodies, seen = [], {}
     for (line, _), row in zip(lines[1:], reader):
-        bodies.append(_row_body(row, f"{where}: line {line}", seen))
+        bodies.append(_row_body(row, f"{where}: line {line}", line, seen))
     if not bodies:
         raise InputError(f"{where}: no rows under the header; give one row per body.")
     return bodies
 
 
-def _row_body(row: dict, where: str, seen: dict) -> TourBody:
+def _row_body(row: dict, where: str, line: int, seen: dict) -> TourBody:
     from ..ephemeris.catalog import normalize
     from ..ephemeris.elements import elements_from_mapping
 
@@ -108,7 +108,7 @@ def _row_body(row: dict, where: str, seen: dict) -> TourBody:
     key = normalize(body)
     if key in seen:
         raise InputError(f"{where}: {body!r} is already on line {seen[key]}; give each body once.")
-    seen[key] = where.split("line ")[1].split(" ")[0]
+    seen[key] = line
     return TourBody(body, tuple(sorted(data.items())))
 
 

@@ -21,7 +21,6 @@ import time
 from dataclasses import dataclass
 
 from ..errors import EsailError
-from .catalog import TourBody
 
 EVENTS = ("rendezvous", "flyby")
 
@@ -35,7 +34,7 @@ class TourCase:
     the legs flown one after another only)."""
 
     start: str
-    visits: tuple  # of TourBody
+    visits: tuple  # of esail.tour.catalog.TourBody
     depart_et: float
     window: tuple
     sail: tuple

@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
-from dataclasses import dataclass, field
 
 from ..errors import InputError
 from ..units import DAY_S
@@ -30,13 +30,21 @@ from .catalog import TourBody, read_catalog
 from .refine import EVENTS, TourCase
 
 DEFAULT_BEAM = 200
+"""Partial tours kept per visit. Estimates are cheap (the bundled catalogue, 3 visits: 37 459
+in 4 s), so the beam is wide: the estimate ranks legs only roughly (docs/tour.md)."""
 DEFAULT_FINALISTS = 6
+"""Tours solved as missions. A 3-visit mission took 21-80 s on a worker (load ~3) and 36-188 s
+(load ~5): six on 2 workers finish well inside issue 14's 10 minutes (measured 155 s, 273 s)."""
 DEFAULT_STEP_DAYS = 10.0
 DEFAULT_WAITS_DAYS = (0.0, 30.0, 60.0, 90.0, 120.0, 180.0, 240.0, 300.0, 365.0)
 """Extra days at a body beyond the minimum stay that the beam tries before the next leg: the
 estimate's phasing can favour a later departure (up to about a synodic year here)."""
 PER_SEQUENCE = 2
+"""Departure dates of one sequence the beam keeps: neighbouring dates of one good tour would
+otherwise fill it (the first level holds every body at ~37 dates)."""
 MAX_VISITS = 8
+"""The beam's cost grows with the visits (beam x bodies x waits per visit), and a mission of
+more legs than this is beyond what the joint NLP has been measured on."""
 
 
 @dataclass
