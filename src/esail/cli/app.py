@@ -494,6 +494,8 @@ from .mission import mission as _mission  # noqa: E402
 
 app.command("window")(_window)
 app.command("mission")(_mission)
+from .tour import tour as _tour  # noqa: E402
+app.command("tour")(_tour)
 app.add_typer(study_app, name="study")
 app.add_typer(survey_app, name="survey")
 
