@@ -20,7 +20,8 @@ SAIL = esail.ESail(ac_mm_s2=1.0)
 # ----------------------------------------------------------------------------- the model
 @pytest.mark.parametrize("stops, message", [
     ([], "at least one stop"),
-    ([Stop("didymos", event="orbit")], "stop 1 (leg 1's target): event = 'orbit'"),
+    ([Stop("didymos", event="orbit"), Stop("earth")], "stop 1 (leg 1's target): event = 'orbit'"),
+    ([Stop("didymos", event="impact")], "stop 1 (leg 1's target): event = 'impact'"),
     ([Stop("didymos", event="gravity-assist"), Stop("earth")], "stop 1 (leg 1's target): a gravity assist needs a planet"),
     ([Stop("didymos", stay_min_days=10)], "stop 1 (leg 1's target): stay_min_days / stay_max_days apply to an intermediate"),
     ([Stop("didymos", stay_min_days=50, stay_max_days=10), Stop("earth")], "stay_max_days = 10 is below stay_min_days = 50"),
@@ -174,3 +175,15 @@ def test_three_asteroid_flyby_tour_beats_its_chained_legs():
     assert sol.total_days < sol.info["chained"]["total_days"] - 1.0
     for e in sol.verification["events"]:
         assert e["continuity_ok"] and e["velocity_jump_m_s"] < 1.0
+
+
+def test_orbit_is_a_final_kind_and_limits_reach_every_leg():
+    mission = Mission(stops=[Stop("didymos", stay_min_days=30), Stop("mars", event="orbit")],
+                      depart="2029-01-01", sail=SAIL, r_min_au=0.95)
+    from esail.mission.legs import chain_leg, joint_leg
+
+    last = joint_leg(mission, 1, mission.et0 + 900 * 86400.0)
+    assert last.arrival_boundary.kind == "orbit" and last.path_limits.r_min_au == 0.95
+    assert chain_leg(mission, 0, mission.et0).path_limits.r_min_au == 0.95
+    with pytest.raises(InputError, match="stop 1 .*event = 'orbit'"):
+        Mission(stops=[Stop("didymos", event="orbit"), Stop("earth")], depart="2029-01-01")

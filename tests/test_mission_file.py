@@ -164,7 +164,8 @@ def test_types_are_checked_and_each_error_names_its_place(tmp_path, text, words)
      ["stop 1 (leg 1's target)", "gravity assist needs a planet"]),
     ('depart = "2029-01-01"\n[[stop]]\nbody = "didymos"\nstay_min_days = 50\nstay_max_days = 20\n[[stop]]\nbody = "earth"\n',
      ["stop 1 (leg 1's target): stay_max_days = 20"]),
-    ('depart = "2029-01-01"\n[[stop]]\nbody = "didymos"\nevent = "orbit"\n', ["stop 1 (leg 1's target): event = 'orbit'"]),
+    ('depart = "2029-01-01"\n[[stop]]\nbody = "didymos"\nevent = "orbit"\n[[stop]]\nbody = "earth"\n',
+     ["stop 1 (leg 1's target): event = 'orbit'"]),
     ('depart = "2029-01-01"\nobjective = "fast"\n' + TWO_STOPS, ["objective = 'fast'"]),
 ])
 def test_the_missions_own_refusals_name_the_file_and_the_stop(tmp_path, text, words):

@@ -73,7 +73,7 @@ PLANETS = {p.name.lower(): p for p in (
 
 _GM_SUN_KM3_S2 = GM_SUN_M3_S2 * 1e-9
 EVENT_KINDS = ("rendezvous", "flyby", "gravity-assist")
-FINAL_KINDS = ("rendezvous", "flyby")
+FINAL_KINDS = ("rendezvous", "flyby", "orbit")
 
 
 def max_turn_rad(vinf_au_tu: float, mu_canonical: float, rp_au: float) -> float:

@@ -8,11 +8,12 @@
 
 Stops are visited in order; every stop but the last is an intermediate event (a rendezvous
 with a stay, a small-body flyby, a planetary gravity assist), the last is the mission's
-arrival (a rendezvous or a flyby). The departure is the start body on the given date, or free
+arrival (a rendezvous, a flyby, or the target's orbit with the phase free). The departure is the start body on the given date, or free
 within ``depart_between``, with an optional excess (``vinf_depart_km_s``, or a launcher's
 ``c3_km2_s2``). Intermediate epochs are free. The objective is the mission's duration (first
 departure to last arrival) or the last arrival's epoch (``objective="arrival"``: the same
-with a fixed departure), with ``max_days`` an upper bound on the duration.
+with a fixed departure), with ``max_days`` an upper bound on the duration. ``r_min_au`` /
+``r_max_au`` bound the distance from the Sun along every leg (as for one leg, docs/problems.md).
 
 Units: days, km/s, km and mm/s^2 in the arguments (their names say so); epochs TDB.
 """
@@ -49,7 +50,7 @@ class Stop:
     ``stay_max_days``), "flyby" (a small body passed, its gravity neglected) or
     "gravity-assist" (a planet, unpowered, periapsis at least ``rp_min_km``; default
     :data:`esail.mission.events.RP_MIN_FACTOR` equatorial radii). The last stop is the arrival:
-    "rendezvous" or "flyby", without a stay; ``vinf_max_km_s`` bounds a final flyby's arrival
+    "rendezvous", "flyby" or "orbit" (the target's orbit, phase free), without a stay; ``vinf_max_km_s`` bounds a final flyby's arrival
     excess (an Earth entry, say). ``elements`` (an orbital-elements file, or its table as a
     dict) or ``kernel`` (an SPK) define a body the catalogue lacks, as for ``esail transfer``."""
 
@@ -114,6 +115,8 @@ class Mission:
     c3_km2_s2: float | None = None
     max_days: float | None = None
     objective: str = "duration"
+    r_min_au: float | None = None
+    r_max_au: float | None = None
     name: str | None = None
 
     kind = "mission"
@@ -203,7 +206,8 @@ class Mission:
             "depart_tdb": et_to_iso(self.et0), "depart_et": self.et0,
             "depart_between_tdb": [et_to_iso(e) for e in self.window_et] if self.window_et else None,
             "vinf_depart_km_s": self.vinf_depart_km_s, "max_days": self.max_days,
-            "objective": self.objective, "stops": [s.to_dict() for s in self.stops],
+            "objective": self.objective, "r_min_au": self.r_min_au, "r_max_au": self.r_max_au,
+            "stops": [s.to_dict() for s in self.stops],
             "bodies": [b.name for b in self.bodies],
             "events": [e.to_dict() for e in self.events],
             **self.sail.to_dict(),

@@ -5,8 +5,9 @@ The chain flies each leg with the single-leg method (the hybrid by default), lea
 rendezvous after the shortest stay, a flyby with the arrival velocity, a gravity assist with
 the arrival excess speed in any direction (the turn limit is the joint NLP's). The joint NLP
 (:mod:`esail.mission.nlp`) then moves the intermediate epochs, the stays and the flyby
-geometry together; its answer is kept only when it verifies and is no worse than the chain,
-which is returned otherwise (so the mission is never worse than its legs flown in turn).
+geometry together; its answer is kept when it ranks better (complete, then verified and
+converged, then the objective) and is no longer than a verified chain, which is returned
+otherwise (so the mission is never worse than its legs flown in turn).
 """
 
 from __future__ import annotations
@@ -57,11 +58,14 @@ def solve_mission(mission, method=None, *, max_time_s: float | None = None, prog
         with run.share(JOINT_SHARE, "the joint NLP") if run.max_time_s else _null():
             chained = solve_chain(mission, method)
         best = chained
-        if joint and chained.complete and all(leg.converged for leg in chained.legs) and not run.expired():
+        # (Also from a chain with a leg that did not converge: the joint NLP may repair it, and
+        # a gravity assist's chain ignores the turn limit anyway.)
+        if joint and chained.complete and not run.expired():
             run.stage(f"mission: the joint NLP over {mission.legs} legs")
             together = solve_joint(mission, chained, _direct_of(method))
-            if together.complete and together.verified and (
-                    not chained.verified or together.cost <= chained.cost + 1e-6):
+            # The better by rank (complete, verified and converged, then the objective); the
+            # chain on a tie, so a mission is never worse than its legs flown in turn.
+            if together.rank < chained.rank and not (chained.verified and together.cost > chained.cost + 1e-6):
                 best = together
             best.info["joint"] = together.info.get("joint")
         best.info["chained"] = _chain_record(chained)
