@@ -267,3 +267,17 @@ def test_solution_rank_orders_verified_optima_first():
                      sol(True, True, 5.0), sol(True, True, 4.0)], key=lambda s: s.rank)
     assert [(s.converged, s.verified, s.tf) for s in ranked] == [
         (True, True, 4.0), (True, True, 5.0), (False, True, 3.0), (True, False, 2.0), (False, False, 1.0)]
+
+
+def test_local_cluster_workers_ignore_a_terminal_ctrl_c():
+    # A terminal's Ctrl-C reaches the whole process group: the workers must leave it to this
+    # process (which stops the run, exit 130, and closes the cluster) instead of each printing
+    # a KeyboardInterrupt traceback.
+    import signal
+
+    from esail.sweeps.runner import DaskExecutor
+
+    with DaskExecutor(workers=1) as executor:
+        handlers = executor.client.run(lambda: signal.getsignal(signal.SIGINT) == signal.SIG_IGN)
+        assert list(handlers.values()) == [True]
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN  # this process's own is back

@@ -14,6 +14,7 @@ processes with one thread each (``dask worker --nthreads 1`` on a remote cluster
 from __future__ import annotations
 
 import collections
+import contextlib
 import math
 import os
 import socket
@@ -278,8 +279,9 @@ class DaskExecutor(_Context):
             self.description = f"Dask scheduler {scheduler} ({len(nthreads)} workers, {self.slots} threads)"
         else:
             n = workers or default_workers()
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+            with _workers_ignore_sigint():
+                self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster, set_as_default=False)
             self.slots = n
             self.description = f"local Dask cluster ({n} worker processes, 1 thread each)"
@@ -309,6 +311,25 @@ class DaskExecutor(_Context):
         finally:
             if self.cluster is not None:
                 self.cluster.close()
+
+
+@contextlib.contextmanager
+def _workers_ignore_sigint():
+    """Start a local cluster's worker processes ignoring SIGINT (an ignored signal stays ignored
+    in a spawned process): a terminal's Ctrl-C reaches the whole process group, and each Dask
+    worker then printed a KeyboardInterrupt traceback while this process stopped the run
+    (exit 130) and closed the cluster, which ends the workers anyway."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
 
 
 def default_workers() -> int:
