@@ -37,6 +37,9 @@ hybrid's WARM_START_IPOPT does for one leg). Earth -> Didymos -> Dionysus -> Ryu
 2029-01-01, 1 mm/s^2): monotone 547 + 53 iterations (one mesh refinement) to 2364.55 d,
 verified; the adaptive barrier from 1e-4 stopped at 2000 iterations, 3232.96 d."""
 
+REPAIR_MAX_ITER = 400
+"""Iteration cap of the joint NLP started from a chain with a leg that did not converge."""
+
 JOINT_SHARE = 0.6
 """Of a mission's time budget, the share the chained legs may use before the joint NLP."""
 
@@ -195,7 +198,13 @@ def solve_joint(mission, chained: MissionSolution, direct) -> MissionSolution:
     run = budget.current()
     layouts = [LegLayout(joint_leg(mission, k, leg.departure_et), len(leg.kappa), direct.degree)
                for k, leg in enumerate(chained.legs)]
-    result = _solve_layouts(mission, layouts, chained.legs, direct)
+    # From a chain with a leg that did not converge, a repair attempt: capped, since from a
+    # leg that wandered off the joint NLP rarely recovers (Earth -> Mars flyby -> Earth assist
+    # -> Jupiter, 2029-06-01: the Jupiter leg alone did not converge; the joint NLP then ran
+    # 2000 iterations, 376 s, without converging).
+    repair = not all(leg.converged for leg in chained.legs)
+    result = _solve_layouts(mission, layouts, chained.legs, direct,
+                            max_iter=min(direct.max_iter, REPAIR_MAX_ITER) if repair else None)
     history = []
     for _ in range(direct.refinements):
         if result.verified or not result.converged or run.expired():
@@ -237,7 +246,7 @@ def _attempt_record(sol: MissionSolution) -> dict:
             "position_miss_km": [v.get("position_miss_km") for v in (sol.verification or {}).get("legs", [])]}
 
 
-def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
+def _solve_layouts(mission, layouts, starts, direct, max_iter=None) -> MissionSolution:
     """One joint solve on ``layouts``, started from the solutions ``starts`` (one per leg)."""
     import casadi as ca
 
@@ -249,7 +258,7 @@ def _solve_layouts(mission, layouts, starts, direct) -> MissionSolution:
     joint = build(mission, layouts, direct.lifted)
     nlp, bounds = joint["nlp"], joint["bounds"]
     w0 = np.concatenate([_leg_guess(lay, leg, direct) for lay, leg in zip(layouts, starts)])
-    opts = ipopt.options(max_iter=direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
+    opts = ipopt.options(max_iter=max_iter or direct.max_iter, tol=direct.tol, constr_tol=direct.constr_tol,
                          verbose=direct.verbose, barrier=BARRIER,
                          extra={**JOINT_IPOPT, **direct.ipopt_options})
     monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
