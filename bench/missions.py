@@ -68,6 +68,38 @@ def grid():
     return out
 
 
+def grid_more():
+    """A second grid: longer tours, binding stay limits, bounded entry speeds, orbit arrivals,
+    distance limits, windows with assists, photon-sail flybys."""
+    photon = esail.PhotonSail(ac_mm_s2=1.0)
+    return {
+        "tour4-rendezvous": lambda: Mission(stops=[Stop("apophis", stay_min_days=10), Stop("bennu", stay_min_days=10),
+                                                   Stop("ryugu", stay_min_days=10), Stop("itokawa")],
+                                            depart="2029-03-01", sail=SAIL),
+        "tour4-flyby": lambda: Mission(stops=[Stop("kamo'oalewa", event="flyby"), Stop("apollo", event="flyby"),
+                                              Stop("bennu", event="flyby"), Stop("itokawa")],
+                                       depart="2029-03-01", sail=SAIL),
+        "stay-max-binding": lambda: Mission(stops=[Stop("ryugu", stay_min_days=5, stay_max_days=15), Stop("earth")],
+                                            depart="2030-01-01", sail=SAIL),
+        "entry-bound": lambda: Mission(stops=[Stop("bennu", stay_min_days=30), Stop("earth", event="flyby", vinf_max_km_s=5.0)],
+                                       depart="2029-06-01", sail=SAIL),
+        "orbit-after-assist": lambda: Mission(stops=[Stop("mars", event="gravity-assist"), Stop("ceres", event="orbit")],
+                                              depart="2029-09-01", sail=SAIL),
+        "rmax-tour": lambda: Mission(stops=[Stop("didymos", event="flyby"), Stop("apophis")], depart="2029-06-01",
+                                     sail=SAIL, r_max_au=1.8),
+        "window-assist": lambda: Mission(stops=[Stop("venus", event="gravity-assist"), Stop("mercury")],
+                                         depart="2029-06-01", depart_between=("2029-03-01", "2029-09-01"), sail=SAIL),
+        "photon-flyby-pair": lambda: Mission(stops=[Stop("bennu", event="flyby"), Stop("ryugu")], depart="2029-06-01",
+                                             sail=photon),
+        "ac-0.5-return": lambda: Mission(stops=[Stop("apophis", stay_min_days=30), Stop("earth", event="flyby")],
+                                         depart="2029-01-01", sail=esail.ESail(ac_mm_s2=0.5)),
+        "ac-2-tour": lambda: Mission(stops=[Stop("eros", stay_min_days=20), Stop("didymos", stay_min_days=20), Stop("earth")],
+                                     depart="2030-06-01", sail=esail.ESail(ac_mm_s2=2.0)),
+        "max-days-tight": lambda: Mission(stops=[Stop("bennu", stay_min_days=30), Stop("earth")], depart="2029-01-01",
+                                          max_days=900, sail=SAIL),
+    }
+
+
 DIRECT = {"mars-ga": lambda: esail.Rendezvous("jupiter", depart="2030-06-01", sail=SAIL, arrive="flyby")}
 
 
@@ -106,10 +138,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--grid", action="store_true", help="the broad grid (grid()) instead of --cases")
+    ap.add_argument("--grid-more", action="store_true", help="the second grid (grid_more())")
     args = ap.parse_args()
-    if args.grid:
+    if args.grid or args.grid_more:
         CASES.clear()
-        CASES.update(grid())
+        CASES.update(grid() if args.grid else grid_more())
         args.cases = ",".join(CASES)
     print(f"load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} CPUs")
     for name in args.cases.split(","):
