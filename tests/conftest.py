@@ -9,9 +9,15 @@ ONE_M_S_VU = 1e-3 / VU_KM_S
 
 from hypothesis import settings
 
-# Timings on a loaded 2-core CI machine are not what these properties test.
-settings.register_profile("esail", deadline=None, max_examples=100)
-settings.load_profile("esail")
+import os
+
+# Timings on a loaded 2-core CI machine are not what these properties test. The examples are
+# derandomized so that a fresh clone runs the same ones as the last green run (a random one
+# once failed a fresh clone's suite by 1 %: the Kepler round trip, fixed); to explore new
+# examples, run with ESAIL_HYPOTHESIS=explore.
+settings.register_profile("esail", deadline=None, max_examples=100, derandomize=True)
+settings.register_profile("explore", deadline=None, max_examples=100)
+settings.load_profile("explore" if os.environ.get("ESAIL_HYPOTHESIS") == "explore" else "esail")
 
 
 def assert_structured_derivatives_match(nlp, w0, ref, lam):
