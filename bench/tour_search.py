@@ -20,6 +20,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--finalists", type=int, default=6)
+    ap.add_argument("--screen", type=int, default=None)
     ap.add_argument("--beam", type=int, default=200)
     ap.add_argument("--visits", type=int, default=3)
     ap.add_argument("--stay-min-days", type=float, default=30.0)
@@ -34,7 +35,7 @@ def main() -> None:
     t0 = time.perf_counter()
     found = search_tours("bundled", start_between=("2029-01-01", "2029-12-31"), visits=args.visits,
                          sail=ESail(ac_mm_s2=1.0), stay_min_days=args.stay_min_days, beam=args.beam,
-                         finalists=args.finalists, store=store, workers=args.workers,
+                         finalists=args.finalists, screen=args.screen, store=store, workers=args.workers,
                          on_level=lambda k, kept, n: print(f"  visit {k}: {kept} partial tours kept, "
                                                            f"{n} leg estimates so far ({time.perf_counter() - t0:.1f} s)", flush=True),
                          on_event=lambda kind, row: kind == "result" and print(

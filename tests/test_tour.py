@@ -182,7 +182,7 @@ def test_rerun_on_the_store_skips_the_tours_done_and_ranks_verified_first(tmp_pa
                 "verified": int(verified), "converged": 1, "tf_days": 900.0 + len(calls)}
 
     monkeypatch.setattr(refine.TourCase, "run", fake_run)
-    kw = dict(start_between=("2029-01-01", "2029-12-31"), visits=2, finalists=3, workers=1,
+    kw = dict(start_between=("2029-01-01", "2029-12-31"), visits=2, finalists=3, screen=0, workers=1,
               store=str(tmp_path / "tours.sqlite"))
     first = search_tours(["ryugu", "bennu", "apollo"], **kw)
     assert len(calls) == 3 and first.counts["finished"] == 3
@@ -204,7 +204,7 @@ def test_cli_tour_json_ranks_the_stored_tours(tmp_path, monkeypatch):
     path = tmp_path / "mine.csv"
     path.write_text("\n".join([HEADER, *_bundled_rows("ryugu", "bennu", "apollo")]) + "\n")
     args = ["tour", "--catalog", str(path), "--start-between", "2029-01-01", "2029-12-31", "--visits", "2",
-            "--finalists", "2", "--workers", "1", "--store", str(tmp_path / "t.sqlite"), "--json"]
+            "--finalists", "2", "--screen", "0", "--workers", "1", "--store", str(tmp_path / "t.sqlite"), "--json"]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
     out = json.loads(res.stdout)
@@ -223,3 +223,28 @@ def test_the_same_tours_on_a_local_dask_cluster_as_in_this_process():
     assert [t["status"] for t in here.tours] == ["verified", "verified"]
     assert [(t["sequence"], t["total_days"], t["departure_tdb"]) for t in there.tours] == \
         [(t["sequence"], t["total_days"], t["departure_tdb"]) for t in here.tours]
+
+
+def test_screening_flies_more_tours_leg_after_leg_and_solves_the_best_jointly(tmp_path, monkeypatch):
+    """The estimate ranks tours roughly: stage 3a flies ``screen`` sequences without the joint
+    NLP, and the finalists solved jointly are the best of those by that real total."""
+    from esail.tour import refine
+
+    chained, joint = {}, []
+
+    def fake_run(self, warm_json=None, policy=None):
+        if self.joint:
+            joint.append(self.sequence)
+            days = chained[self.sequence] - 50.0
+        else:  # a real total unrelated to the estimate's order
+            days = chained.setdefault(self.sequence, 1000.0 + 37.0 * (len(chained) * 7 % 5))
+        return {**self.identity(), "status": "verified", "verified": 1, "converged": 1, "tf_days": days}
+
+    monkeypatch.setattr(refine.TourCase, "run", fake_run)
+    found = search_tours(["ryugu", "bennu", "apollo", "itokawa"], start_between=("2029-01-01", "2029-12-31"),
+                         visits=2, finalists=2, screen=5, workers=1, store=str(tmp_path / "t.sqlite"))
+    assert len(chained) == 5 and len(joint) == 2
+    best_two = sorted(chained, key=lambda q: (chained[q], q))[:2]
+    assert sorted(joint) == sorted(best_two)
+    assert [t["total_days"] for t in found.tours] == sorted(chained[q] - 50.0 for q in best_two)
+    assert found.counts["finished"] == 7

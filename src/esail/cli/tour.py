@@ -25,7 +25,8 @@ def tour(
     stay_min_days: float = typer.Option(0.0, "--stay-min-days", help="Shortest stay at each intermediate rendezvous, days."),
     max_days: Optional[float] = typer.Option(None, "--max-days", help="Upper bound on a tour's duration, days."),
     beam: int = typer.Option(200, "--beam", help="Partial tours kept after each visit (stage 2)."),
-    finalists: int = typer.Option(6, "--finalists", help="Tours solved as missions (stage 3)."),
+    finalists: int = typer.Option(6, "--finalists", help="Tours solved as missions, jointly (stage 3b)."),
+    screen: Optional[int] = typer.Option(None, "--screen", help="Tours first flown leg after leg to choose the finalists (stage 3a; default 2 x --finalists, 0: none)."),
     step: float = typer.Option(10.0, "--step", help="Days between the first departures the estimate tries."),
     method: Optional[str] = typer.Option(None, "--method", help="Single-leg method of the missions (default hybrid)."),
     store_path: Optional[str] = typer.Option(None, "--store", help="SQLite result store (created if missing; re-run to resume)."),
@@ -36,7 +37,8 @@ def tour(
     json_out: bool = typer.Option(False, "--json", help="Print the whole result as JSON."),
 ):
     """Find good tours of N bodies: a cheap estimate of every leg over the window, a beam of the
-    best partial tours, the finalists solved as missions and ranked, verified first.
+    best partial tours, the best of them flown leg after leg (--screen), the finalists solved
+    as missions (jointly) and ranked, verified first.
 
     The missions go through the survey runner and store: re-running with the same --store
     resumes (finished tours are skipped); --workers / --scheduler as for surveys. Progress and
@@ -66,9 +68,14 @@ def tour(
             err.print(escape(f"tour: visit {k} of {visits}: {kept} partial tours kept ({estimates} leg estimates)"))
 
     try:
-        with sw.CaseProgress(finalists, "tour: finalists", quiet=json_out) as prog:
+        from ..tour.search import SCREEN_FACTOR
+
+        screened = SCREEN_FACTOR * finalists if screen is None else screen
+        total = finalists + (screened if screened > finalists else 0)
+        with sw.CaseProgress(total, "tour: missions", quiet=json_out) as prog:
             found = search_tours(bodies, start=start, start_between=tuple(start_between), visits=visits, sail=sail,
                                  event=event, stay_min_days=stay_min_days, beam=beam, finalists=finalists,
+                                 screen=screen,
                                  step_days=step, max_days=max_days, method=method, store=store_path,
                                  workers=workers, scheduler=scheduler, max_time_s=max_time,
                                  retry_failed=retry_failed, on_event=prog.event, on_level=on_level)

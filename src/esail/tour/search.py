@@ -35,6 +35,8 @@ in 4 s), so the beam is wide: the estimate ranks legs only roughly (docs/tour.md
 DEFAULT_FINALISTS = 6
 """Tours solved as missions. A 3-visit mission took 21-80 s on a worker (load ~3) and 36-188 s
 (load ~5): six on 2 workers finish well inside issue 14's 10 minutes (measured 155 s, 273 s)."""
+SCREEN_FACTOR = 2
+"""Sequences flown leg after leg (stage 3a) per finalist solved jointly (stage 3b)."""
 DEFAULT_STEP_DAYS = 10.0
 DEFAULT_WAITS_DAYS = (0.0, 30.0, 60.0, 90.0, 120.0, 180.0, 240.0, 300.0, 365.0)
 """Extra days at a body beyond the minimum stay that the beam tries before the next leg: the
@@ -184,7 +186,8 @@ def _keep(partials, beam, per_sequence, max_days):
 
 def search_tours(catalog=None, *, start: str = "earth", start_between, visits: int = 3, sail=None,
                  event: str = "rendezvous", stay_min_days: float = 0.0, beam: int = DEFAULT_BEAM,
-                 finalists: int = DEFAULT_FINALISTS, step_days: float = DEFAULT_STEP_DAYS,
+                 finalists: int = DEFAULT_FINALISTS, screen: int | None = None,
+                 step_days: float = DEFAULT_STEP_DAYS,
                  waits_days=DEFAULT_WAITS_DAYS, max_days: float | None = None, method: str | None = None,
                  store=None, workers: int | None = None, scheduler: str | None = None,
                  max_time_s: float | None = None, retry_failed: bool = False, joint: bool = True,
@@ -195,7 +198,10 @@ def search_tours(catalog=None, *, start: str = "earth", start_between, visits: i
     TDB dates or TDB s past J2000), with ``sail`` (default ``esail.ESail(1.0)``).
 
     ``event``: "rendezvous" (stay ``stay_min_days`` at each, the last one reached) or "flyby".
-    ``beam``, ``finalists``: stage 2's width and how many tours stage 3 solves; ``step_days``:
+    ``beam``, ``finalists``: stage 2's width and how many tours stage 3 solves jointly;
+    ``screen``: how many of the beam's sequences stage 3 first flies leg after leg (no joint
+    NLP) to choose those finalists by their real chained totals (default
+    ``SCREEN_FACTOR * finalists``; ``finalists`` or less: no screening); ``step_days``:
     the first departures' grid; ``max_days``: bound on a tour's duration (estimate and
     mission). ``method``: the single-leg method of the missions (default hybrid);
     ``max_time_s``: each mission's wall-time budget. ``store``: a result-store path (or a
@@ -232,25 +238,41 @@ def search_tours(catalog=None, *, start: str = "earth", start_between, visits: i
                                stay_min_days=float(stay_min_days), beam=beam, step_days=step_days,
                                waits_days=waits_days, max_days=max_days, on_level=on_level)
     t_beam = time.perf_counter() - t0
+    screen = SCREEN_FACTOR * finalists if screen is None else screen
+    if isinstance(screen, bool) or not isinstance(screen, int) or screen < 0:
+        raise InputError(f"screen (--screen) = {screen!r}: give a whole number of tours, 0 or more.")
     chosen, seen = [], set()
     for p in level:  # best departure of each sequence
         if p.visits not in seen:
             seen.add(p.visits)
             chosen.append(p)
-        if len(chosen) == finalists:
+        if len(chosen) == max(finalists, screen if joint else 0):
             break
     sail_args = tuple(sorted({**{k: v for k, v in sail.to_dict().items() if k != "sail"}, "kind": sail.kind}.items()))
-    cases = [TourCase(start=start_eph.name.lower(), visits=tuple(bodies[j] for j in p.visits), depart_et=p.depart_et,
-                      window=window, sail=sail_args, event=event, stay_min_days=float(stay_min_days),
-                      max_days=max_days, method=method, max_time_s=max_time_s, joint=joint,
-                      estimate_days=p.days) for p in chosen]
+
+    def case(p, joint_nlp):
+        return TourCase(start=start_eph.name.lower(), visits=tuple(bodies[j] for j in p.visits), depart_et=p.depart_et,
+                        window=window, sail=sail_args, event=event, stay_min_days=float(stay_min_days),
+                        max_days=max_days, method=method, max_time_s=max_time_s, joint=joint_nlp,
+                        estimate_days=p.days)
+
     own_store = not hasattr(store, "record")
     st = Store(store if store is not None else ":memory:") if own_store else store
     try:
         counts = {}
-        if cases:
-            with open_executor(scheduler=scheduler, workers=workers) as ex:
-                counts = run_chains(([c] for c in cases), st, ex, retry_failed=retry_failed, on_event=on_event)
+        with open_executor(scheduler=scheduler, workers=workers) as ex:
+            if joint and len(chosen) > finalists:
+                # Screening: the estimate ranks tours only roughly, so more sequences are flown
+                # leg after leg (cheap: no joint NLP) and the best by that real total go on.
+                screened = [case(p, False) for p in chosen]
+                counts = _add(counts, run_chains(([c] for c in screened), st, ex, retry_failed=retry_failed,
+                                                 on_event=on_event))
+                order = sorted(range(len(chosen)), key=lambda i: _rank(_tour(screened[i], chosen[i], bodies, st)))
+                chosen = [chosen[i] for i in order[:finalists]]
+            cases = [case(p, joint) for p in chosen]
+            if cases:
+                counts = _add(counts, run_chains(([c] for c in cases), st, ex, retry_failed=retry_failed,
+                                                 on_event=on_event))
         tours = [_tour(c, p, bodies, st) for c, p in zip(cases, chosen)]
     finally:
         if own_store:
@@ -261,9 +283,18 @@ def search_tours(catalog=None, *, start: str = "earth", start_between, visits: i
     wall = time.perf_counter() - t0
     settings = {"start": start_eph.name, "start_between_tdb": [_iso(e) for e in window], "visits": visits,
                 "event": event, "stay_min_days": stay_min_days, "beam": beam, "finalists": finalists,
+                "screen": screen,
                 "step_days": step_days, "bodies": len(bodies), **sail.to_dict()}
     return TourSearch(tours=tours, estimates=n_est, finalists=cases, counts=counts, wall_time_s=wall,
                       stage_s={"estimate_and_beam": t_beam, "refine": wall - t_beam}, settings=settings)
+
+
+def _add(a: dict, b: dict) -> dict:
+    """Two stages' runner counts summed."""
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = out.get(k, 0) + v if isinstance(v, (int, float)) else v
+    return out
 
 
 def _iso(et):
