@@ -187,3 +187,22 @@ def test_orbit_is_a_final_kind_and_limits_reach_every_leg():
     assert chain_leg(mission, 0, mission.et0).path_limits.r_min_au == 0.95
     with pytest.raises(InputError, match="stop 1 .*event = 'orbit'"):
         Mission(stops=[Stop("didymos", event="orbit"), Stop("earth")], depart="2029-01-01")
+
+
+@pytest.mark.slow
+def test_chain_waits_at_a_rendezvous_for_an_earlier_arrival():
+    # Didymos -> Ryugu leaving after the 20-day stay takes 1762.70 d; a month later, ~780 d.
+    from esail import budget
+    from esail.mission.solve import solve_chain
+
+    mission = Mission(stops=[Stop("didymos", stay_min_days=20), Stop("ryugu", stay_min_days=20), Stop("itokawa")],
+                      depart="2029-01-01", sail=SAIL)
+    cache = {}
+    with budget.solving(max_time_s=600):
+        shortest = solve_chain(mission, esail.Hybrid(), waits=(0.0,), cache=cache)
+        waited = solve_chain(mission, esail.Hybrid(), cache=cache)
+    assert shortest.verified and waited.verified
+    assert waited.total_days < shortest.total_days - 300.0
+    assert all(e["stay_days"] >= 20.0 - 1e-6 for e in waited.events)
+    # The legs both chains share were flown once.
+    assert waited.legs[0] is shortest.legs[0]

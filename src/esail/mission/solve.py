@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import budget
 from ..methods.direct.transcription import NX, _ends, boundary_layout, lift, unlift, uses_lifted_controls
-from ..units import DAY_S, TU_S, VU_KM_S
+from ..units import DAY_S, TU_DAYS, TU_S, VU_KM_S
 from .legs import chain_leg, joint_leg
 from .solution import MissionSolution
 
@@ -40,6 +40,12 @@ verified; the adaptive barrier from 1e-4 stopped at 2000 iterations, 3232.96 d."
 REPAIR_MAX_ITER = 400
 """Iteration cap of the joint NLP started from a chain with a leg that did not converge."""
 
+CHAIN_WAITS_DAYS = (0.0, 30.0, 60.0, 90.0)
+"""Extra days at a rendezvous the chain tries before its next leg (the earliest arrival kept).
+A leg's minimum time jumps with its departure: Didymos -> Ryugu leaving 2031-06-29 takes
+1762.70 d, leaving 2031-07-15 783.17 d; the three-asteroid tour Didymos -> Ryugu -> Itokawa
+(20-day stays, 2029-01-01) flown after the shortest stays came to 2955.73 d jointly."""
+
 JOINT_SHARE = 0.6
 """Of a mission's time budget, the share the chained legs may use before the joint NLP."""
 
@@ -58,20 +64,28 @@ def solve_mission(mission, method=None, *, max_time_s: float | None = None, prog
     with budget.solving(max_time_s=max_time_s, progress=progress):
         run = budget.current()
         t0 = time.perf_counter()
+        cache = {}
         with run.share(JOINT_SHARE, "the joint NLP") if run.max_time_s else _null():
-            chained = solve_chain(mission, method)
-        best = chained
+            chained = solve_chain(mission, method, waits=(0.0,), cache=cache)
+            waited = chained
+            if any(e.kind == "rendezvous" for e in mission.events) and chained.complete and not run.expired():
+                waited = solve_chain(mission, method, cache=cache)
+        # The joint NLP starts from the better chain; the answer is the best of the three.
+        start = min((chained, waited), key=lambda c: c.rank)
+        best = start
         # (Also from a chain with a leg that did not converge: the joint NLP may repair it, and
         # a gravity assist's chain ignores the turn limit anyway.)
-        if joint and chained.complete and not run.expired():
+        if joint and start.complete and not run.expired():
             run.stage(f"mission: the joint NLP over {mission.legs} legs")
-            together = solve_joint(mission, chained, _direct_of(method))
+            together = solve_joint(mission, start, _direct_of(method))
             # The better by rank (complete, verified and converged, then the objective); the
             # chain on a tie, so a mission is never worse than its legs flown in turn.
-            if together.rank < chained.rank and not (chained.verified and together.cost > chained.cost + 1e-6):
+            if together.rank < start.rank and not (start.verified and together.cost > start.cost + 1e-6):
                 best = together
             best.info["joint"] = together.info.get("joint")
         best.info["chained"] = _chain_record(chained)
+        if waited is not chained:
+            best.info["chained_with_waits"] = _chain_record(waited)
         best.solve_time_s = time.perf_counter() - t0
         return best
 
@@ -99,19 +113,35 @@ def _chain_record(chained: MissionSolution) -> dict:
 
 
 # ----------------------------------------------------------------------------- the chain
-def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) -> MissionSolution:
-    """The legs one after another, each leaving where and when the last one's event says."""
+def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS, waits=CHAIN_WAITS_DAYS,
+                cache: dict | None = None) -> MissionSolution:
+    """The legs one after another, each leaving where and when the last one's event says.
+
+    After a rendezvous the next leg leaves after the shortest stay plus each of ``waits``
+    (days, within the stay's bound), and the departure that arrives first is kept (a greedy
+    choice: ``waits=(0.0,)`` is the legs flown after the shortest stays). ``cache``: legs
+    already flown, shared between chains ({(k, departure, excess): Solution})."""
     run = budget.current()
+    cache = {} if cache is None else cache
     legs = []
-    depart_et, excess = mission.et0, {}
+    departures, excess = [mission.et0], {}
     status = "chained"
     for k in range(mission.legs):
         # A small-body flyby flown as a rendezvous: a feasible flyby (zero excess, velocity
         # continuous) from which the next leg starts on the body's own orbit.
         as_rendezvous = rendezvous_flybys and k < mission.legs - 1 and mission.events[k].kind == "flyby"
-        used = (depart_et - mission.et0) / DAY_S if k else 0.0
-        sol = _chain_leg_solved(mission, k, depart_et, method, mission.max_days_used - used,
-                                arrive="rendezvous" if as_rendezvous else None, **excess)
+        sol = None
+        for depart_et in departures:
+            key = (k, round(float(depart_et), 3), tuple(sorted(excess.items())), as_rendezvous)
+            if key not in cache:
+                used = (depart_et - mission.et0) / DAY_S if k else 0.0
+                cache[key] = _chain_leg_solved(mission, k, depart_et, method, mission.max_days_used - used,
+                                               arrive="rendezvous" if as_rendezvous else None, **excess)
+            attempt = cache[key]
+            if sol is None or _arrives_before(attempt, sol):
+                sol = attempt
+            if run.expired():
+                break
         legs.append(sol)
         if not (sol.converged or sol.verified):
             status = f"leg {k + 1} flown alone did not converge ({sol.solver_status})"
@@ -120,8 +150,10 @@ def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) ->
             break
         event = mission.events[k]
         arrival = sol.arrival_et
-        gap_lo, _ = event.gap_bounds_tu(mission.max_days_used)
-        depart_et = arrival + gap_lo * TU_S
+        gap_lo, gap_hi = event.gap_bounds_tu(mission.max_days_used)
+        departures = [arrival + gap_lo * TU_S + w * DAY_S for w in waits
+                      if w == 0.0 or gap_lo * TU_DAYS + w <= gap_hi * TU_DAYS] if event.kind == "rendezvous" \
+            else [arrival + gap_lo * TU_S]
         _, v_body = mission.bodies[k + 1].state(arrival)
         vinf = (np.asarray(sol.x_nodes)[-1, 3:6] - np.asarray(v_body)) * VU_KM_S
         if event.kind == "flyby" and not as_rendezvous:
@@ -141,6 +173,12 @@ def solve_chain(mission, method, rendezvous_flybys: bool = RENDEZVOUS_FLYBYS) ->
     if result.complete:
         result.verify()
     return result
+
+
+def _arrives_before(a, b) -> bool:
+    """Whether leg solution ``a`` is better than ``b`` for the chain: verified first, then the
+    earlier arrival."""
+    return (a.rank[0], a.arrival_et) < (b.rank[0], b.arrival_et)
 
 
 def _chain_leg_solved(mission, k, depart_et, method, left_days, **leg):
