@@ -65,7 +65,7 @@ def solve_mission(mission, method=None, *, max_time_s: float | None = None, prog
         run = budget.current()
         t0 = time.perf_counter()
         cache = {}
-        with run.share(JOINT_SHARE, "the joint NLP") if run.max_time_s else _null():
+        with run.share(JOINT_SHARE, "the joint NLP"):  # (no limit without a budget)
             chained = solve_chain(mission, method, waits=(0.0,), cache=cache)
             waited = chained
             if any(e.kind == "rendezvous" for e in mission.events) and chained.complete and not run.expired():
@@ -88,14 +88,6 @@ def solve_mission(mission, method=None, *, max_time_s: float | None = None, prog
             best.info["chained_with_waits"] = _chain_record(waited)
         best.solve_time_s = time.perf_counter() - t0
         return best
-
-
-class _null:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def _direct_of(method):
