@@ -196,6 +196,16 @@ class Solution:
             "r_au": np.linalg.norm(x[:, :3], axis=1),
         }
 
+    def trajectory_csv(self) -> str:
+        """:meth:`trajectory` as the text of trajectory.csv (``CSV_COLUMNS``)."""
+        traj = self.trajectory()
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(CSV_COLUMNS)
+        for row in zip(*(traj[c] for c in CSV_COLUMNS)):
+            writer.writerow([f"{v:.10g}" for v in row])
+        return buf.getvalue()
+
     # ---------------------------------------------------------------- serialise
     def to_dict(self) -> dict:
         """The solution.json document (docs/solution-schema.md). A point-to-point problem has
@@ -369,13 +379,7 @@ class Solution:
 
     def _render(self, stage: Path, *, plots: bool, report: bool, dpi: int) -> dict:
         """trajectory.csv and the requested figures and report, written into ``stage``."""
-        traj = self.trajectory()
-        buf = io.StringIO()
-        writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
-        for row in zip(*(traj[c] for c in CSV_COLUMNS)):
-            writer.writerow([f"{v:.10g}" for v in row])
-        (stage / "trajectory.csv").write_text(buf.getvalue())
+        (stage / "trajectory.csv").write_text(self.trajectory_csv())
         paths = {"trajectory": str(stage / "trajectory.csv")}
         if plots or report:
             drawing = plotter()

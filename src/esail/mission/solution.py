@@ -8,8 +8,6 @@ events and the verification; ``write`` puts it beside one ``leg-<k>.csv`` per le
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from dataclasses import dataclass, field
@@ -173,7 +171,7 @@ class MissionSolution:
 
         A result replaces the mission.json already there only when its grade is at least as
         good (:attr:`grade`); a worse one goes to ``mission.failed.json`` alone."""
-        from ..solution import CSV_COLUMNS, _grade_of, _read_previous, atomic_write
+        from ..solution import _grade_of, _read_previous, atomic_write
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -185,14 +183,8 @@ class MissionSolution:
             return {"mission": str(failed)}
         paths = {}
         for i, leg in enumerate(self.legs):
-            traj = leg.trajectory()
-            buf = io.StringIO()
-            writer = csv.writer(buf, lineterminator="\n")
-            writer.writerow(CSV_COLUMNS)
-            for row in zip(*(traj[c] for c in CSV_COLUMNS)):
-                writer.writerow([f"{v:.10g}" for v in row])
             path = out / f"leg-{i + 1}.csv"
-            atomic_write(path, buf.getvalue())
+            atomic_write(path, leg.trajectory_csv())
             paths[f"leg-{i + 1}"] = str(path)
         if plots:
             paths.update(self.plot(out, dpi=dpi))
