@@ -51,6 +51,20 @@ def _epoch_et(value, name: str) -> float:
     return parse_epoch(value, name=name)
 
 
+def departure_window(value, name: str):
+    """(earliest, latest) TDB s of a ``depart_between`` pair of epochs, or None; ``name`` is
+    how errors call the parameter."""
+    if value is None:
+        return None
+    if not (isinstance(value, (tuple, list)) and len(value) == 2):
+        raise InputError(f"{name} = {value!r}: give two epochs, earliest first.")
+    lo, hi = (_epoch_et(v, name) for v in value)
+    if not lo < hi:
+        raise InputError(f"{name}: {et_to_iso(lo, seconds=False)} is not before "
+                         f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
+    return lo, hi
+
+
 def _check_max_days(max_days):
     if max_days is None:
         return
@@ -220,17 +234,9 @@ class Rendezvous(_Leg):
             raise InputError(f"sail={self.sail!r}: pass a sail model such as esail.sail.ESail(1.0).")
         _check_max_days(self.max_days)
         self.et0 = _epoch_et(self.depart, "depart (--depart)")
-        self.window_et = None
-        if self.depart_between is not None:
-            if not (isinstance(self.depart_between, (tuple, list)) and len(self.depart_between) == 2):
-                raise InputError(f"depart_between (--depart-between) = {self.depart_between!r}: give two epochs, earliest first.")
-            lo, hi = (_epoch_et(v, "depart_between (--depart-between)") for v in self.depart_between)
-            if not lo < hi:
-                raise InputError(
-                    f"depart_between (--depart-between): {et_to_iso(lo, seconds=False)} is not before "
-                    f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
-            self.et0 = min(max(self.et0, lo), hi)  # the first guess, inside the interval
-            self.window_et = (lo, hi)
+        self.window_et = departure_window(self.depart_between, "depart_between (--depart-between)")
+        if self.window_et is not None:
+            self.et0 = min(max(self.et0, self.window_et[0]), self.window_et[1])  # the first guess, inside
         self._resolve_bodies()
         self._make_boundaries()
         self._check_spans()

@@ -122,7 +122,7 @@ class Mission:
     kind = "mission"
 
     def __post_init__(self):
-        from ..problem import _epoch_et
+        from ..problem import _epoch_et, departure_window
 
         if not isinstance(self.sail, SailModel):
             raise InputError(f"sail={self.sail!r}: pass a sail model such as esail.sail.ESail(1.0).")
@@ -143,16 +143,9 @@ class Mission:
             self.vinf_depart_km_s = math.sqrt(c3)
         self.max_days = _days(self.max_days, "max_days", allow_none=True, positive=True)
         self.et0 = _epoch_et(self.depart, "depart")
-        self.window_et = None
-        if self.depart_between is not None:
-            if not (isinstance(self.depart_between, (tuple, list)) and len(self.depart_between) == 2):
-                raise InputError(f"depart_between = {self.depart_between!r}: give two epochs, earliest first.")
-            lo, hi = (_epoch_et(v, "depart_between") for v in self.depart_between)
-            if not lo < hi:
-                raise InputError(f"depart_between: {et_to_iso(lo, seconds=False)} is not before "
-                                 f"{et_to_iso(hi, seconds=False)}; give the earliest departure first.")
-            self.et0 = min(max(self.et0, lo), hi)
-            self.window_et = (lo, hi)
+        self.window_et = departure_window(self.depart_between, "depart_between")
+        if self.window_et is not None:
+            self.et0 = min(max(self.et0, self.window_et[0]), self.window_et[1])
         self.events = [s.make_event(self.where(i)) for i, s in enumerate(self.stops[:-1])]
         self.bodies = [self._body(self.start, None, "start")] + [
             self._body(s.body, s, self.where(i)) for i, s in enumerate(self.stops)]
