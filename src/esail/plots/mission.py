@@ -453,7 +453,7 @@ def path_figure(m: MissionData):
 
 def path_3d_figure(m: MissionData):
     """Interactive 3-D view of the mission (AU)."""
-    from .report import _go, _layout
+    from .report import _go, _layout, heliocentric_scene
 
     go = _go()
     fig = go.Figure()
@@ -474,14 +474,7 @@ def path_3d_figure(m: MissionData):
                                    marker={"size": 5, "color": m.colour(max(j - 1, 0)),
                                            "symbol": SYMBOLS_3D[e.marker]},
                                    hovertemplate=html.escape(e.label) + "<extra></extra>"))
-    allp = _everything(m)
-    half = 0.55 * float(np.max(np.ptp(allp[:, :2], axis=0)))
-    zr = max(float(np.max(np.abs(allp[:, 2]))) * 1.2, 0.05 * half)
-    fig.update_layout(scene={
-        "xaxis": {"title": {"text": "x [AU]"}}, "yaxis": {"title": {"text": "y [AU]"}},
-        "zaxis": {"title": {"text": "z [AU]"}, "range": [-zr, zr]},
-        "aspectmode": "manual", "aspectratio": {"x": 1, "y": 1, "z": 0.4},
-        "camera": {"eye": {"x": 0.95, "y": -1.15, "z": 0.75}}})
+    heliocentric_scene(fig, _everything(m))
     return _layout(fig, "Mission path (heliocentric ECLIPJ2000)", 640)
 
 

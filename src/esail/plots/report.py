@@ -42,6 +42,18 @@ def _go():
     return go
 
 
+def heliocentric_scene(fig, points) -> None:
+    """The 3-D axes of a path figure: AU, z stretched so that an ecliptic path stays readable
+    (its range from the points ``points`` (n, 3), at least a twentieth of the x-y extent)."""
+    half = 0.55 * float(np.max(np.ptp(points[:, :2], axis=0)))
+    zr = max(float(np.max(np.abs(points[:, 2]))) * 1.2, 0.05 * half)
+    fig.update_layout(scene={
+        "xaxis": {"title": {"text": "x [AU]"}}, "yaxis": {"title": {"text": "y [AU]"}},
+        "zaxis": {"title": {"text": "z [AU]"}, "range": [-zr, zr]},
+        "aspectmode": "manual", "aspectratio": {"x": 1, "y": 1, "z": 0.4},
+        "camera": {"eye": {"x": 0.95, "y": -1.15, "z": 0.75}}})
+
+
 def _layout(fig, title: str, height: int):
     fig.update_layout(title={"text": title, "x": 0.01}, height=height, template="plotly_white",
                       margin={"l": 60, "r": 20, "t": 60, "b": 50},
@@ -113,13 +125,7 @@ def trajectory_figure(d: PlotData):
                               colorscale=[[0, color], [1, color]], showscale=False, name=a["label"],
                               showlegend=False, hovertemplate=_hover_vinf(a)))
         allp = np.vstack([allp, tip])
-    half = 0.55 * float(np.max(np.ptp(allp[:, :2], axis=0)))
-    zr = max(float(np.max(np.abs(allp[:, 2]))) * 1.2, 0.05 * half)
-    fig.update_layout(scene={
-        "xaxis": {"title": {"text": "x [AU]"}}, "yaxis": {"title": {"text": "y [AU]"}},
-        "zaxis": {"title": {"text": "z [AU]"}, "range": [-zr, zr]},
-        "aspectmode": "manual", "aspectratio": {"x": 1, "y": 1, "z": 0.4},
-        "camera": {"eye": {"x": 0.95, "y": -1.15, "z": 0.75}}})
+    heliocentric_scene(fig, allp)
     return _layout(fig, "Transfer (heliocentric ECLIPJ2000), coloured by throttle" + _kind_note(d), 620)
 
 
