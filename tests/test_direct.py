@@ -211,6 +211,29 @@ def test_a_stalled_restart_is_retried_with_another_barrier_and_counts_every_iter
     assert capped.iterations <= 7 and not capped.converged
 
 
+def test_a_stalled_cold_start_is_retried_with_every_other_barrier_once():
+    """solve_shape_retrying (the continuation's first circle): from a cubic guess, attempts of
+    ``stall_iter`` iterations, the default barrier (adaptive, loqo) first and not repeated, then
+    each other barrier of RETRY_BARRIERS from the same guess; given room, one attempt."""
+    from esail.methods import guess
+    from esail.methods.direct import RETRY_BARRIERS
+
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    cand = guess.candidates(problem, problem.sail.ac)[0]
+    r0, v0 = problem.departure_state()
+    shape = guess.cubic_shape(r0, v0, *problem.arrival_state(cand.T), cand.T, cand.sweep)
+    method = esail.Direct()
+    stalled = method.solve_shape_retrying(problem, shape, cand.sweep, stall_iter=3, verify=False)
+    assert stalled.info["restarts"] == [{"barrier": b, "iterations": 3, "converged": False}
+                                        for b in ["default", *RETRY_BARRIERS[1:]]]
+    assert stalled.iterations == 9 and not stalled.converged
+    roomy = method.solve_shape_retrying(problem, shape, cand.sweep, stall_iter=1000)
+    plain = method.solve_shape(problem, shape, cand.sweep)
+    assert roomy.converged and "restarts" not in roomy.info
+    assert roomy.iterations == plain.iterations
+    assert roomy.tf_days == pytest.approx(plain.tf_days, rel=1e-12)
+
+
 def test_mapped_graph_gives_the_same_solve_as_the_inlined_one(earth_mars):
     """graph="mx" (one segment function mapped over the mesh) is the same NLP as "sx"."""
     problem = earth_mars.problem

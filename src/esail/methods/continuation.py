@@ -62,14 +62,23 @@ WARM_IPOPT = {"mu_strategy": "monotone", "mu_init": 1e-4}
 """IPOPT settings of the warm-started stages: the adaptive barrier walks away from a
 near-feasible start (the 2.5 AU stage: 420 iterations adaptive, 59 monotone)."""
 
-STAGE_MAX_ITER = 600
-STAGE_STALL_ITER = 400
-"""A warm-started stage not converged after this many iterations is retried from the same start
-with the next barrier setting (:data:`esail.methods.direct.RETRY_BARRIERS`), within
-STAGE_MAX_ITER in all. Earth -> Jupiter 2029-02-01: the target's-orbit stage (phase free) ran
-600 iterations under the monotone barrier without converging, the whole solve then falling to
-the cold candidate search (over 300 s); the adaptive (loqo) barrier from the same start
-converges in 14. The longest converged warm stage measured took 325 iterations."""
+STAGE_MAX_ITER = 1000
+STAGE_STALL_ITER = 300
+"""A stage not converged after STAGE_STALL_ITER iterations is retried from the same start with
+the next barrier setting (:data:`esail.methods.direct.RETRY_BARRIERS`), within STAGE_MAX_ITER in
+all; the first circle's stage, which starts cold from the cubic guess, likewise
+(:meth:`~esail.methods.direct.Direct.solve_shape_retrying`). Earth -> Jupiter 2029-02-01: the
+target's-orbit stage (phase free) ran 600 iterations under the monotone barrier without
+converging, the whole solve then falling to the cold candidate search (over 300 s); the adaptive
+(loqo) barrier from the same start converges in 14. Measured on an AMD EPYC (2026-12-22; these
+stalls depend on the CPU's OpenBLAS kernels): the first circle of Earth -> Jupiter 2031-01-01 at
+2 mm/s^2 with up to 2 km/s of departure excess and of Earth -> Saturn 2032-01-01 at 0.5 mm/s^2
+stalled under loqo for 600 iterations at their optima's flight times (421.1 and 638.4 d), which
+ended both solves: the monotone barrier converges from the same guess in 160, the
+quality-function oracle in 102; that Jupiter case's target's-orbit stage then stalled 400
+iterations monotone and 200 under loqo (the cap was 600 then) and converged with a third
+barrier (580 in all), verified: 3605.30 d. The longest converged warm stage measured before
+took 325 iterations."""
 HOMOTOPY_STEPS_PER_PERIOD = 12
 
 BOUND_FRACTION = 0.95
@@ -295,7 +304,8 @@ def solve(direct, problem):
             view = circle_stage(problem, R, normal, phi0, half)
             rf_c, vf_c = view.arrival_state(T)
             shape = guesses.cubic_shape(r0, v0, rf_c, vf_c, T, sweep)
-            trial = record(view, cold.solve_shape(view, shape, sweep, verify=False))
+            trial = record(view, cold.solve_shape_retrying(view, shape, sweep, STAGE_STALL_ITER,
+                                                           verify=False))
         else:
             # The previous stage's arrival azimuth, reached at its flight time.
             phi0 = circle.angle_of(np.asarray(sol.x_nodes)[-1, :3]) - circle.n * sol.tf

@@ -234,19 +234,33 @@ class Direct:
         sol.info["mesh_refinements"] = history
         return sol
 
-    def _solve_retrying(self, problem, x_guess, u_guess, c_guess) -> Solution:
-        """:meth:`solve_from_guess` in attempts of at most REFINE_STALL_ITER iterations: one that
-        has not converged is retried from the same guess with the next barrier setting of
-        ``RETRY_BARRIERS`` (its own mu settings dropped), within ``max_iter`` in all; the best
-        attempt (:attr:`Solution.rank`) is returned."""
+    def _solve_retrying(self, problem, x_guess, u_guess, c_guess, stall_iter: int = REFINE_STALL_ITER,
+                        verify: bool = True) -> Solution:
+        """:meth:`solve_from_guess` in attempts of at most ``stall_iter`` iterations: one that
+        has not converged is retried from the same guess with the next barrier of
+        ``RETRY_BARRIERS`` (those its own settings already are skipped), within ``max_iter`` in
+        all; the best attempt (:attr:`Solution.rank`) is returned."""
         barrier_keys = ("mu_strategy", "mu_oracle", "mu_init")
         own = {k: v for k, v in self.ipopt_options.items() if k in barrier_keys}
         rest = {k: v for k, v in self.ipopt_options.items() if k not in barrier_keys}
-        settings = [None] + [b for b in RETRY_BARRIERS if b != own]
+        effective = {**BARRIER, **own}  # (solve_from_guess's default barrier under the own keys)
+        settings = [None] + [b for b in RETRY_BARRIERS if not b.items() <= effective.items()]
         return _best_attempt(
-            settings, own, self.max_iter, REFINE_STALL_ITER,
+            settings, own or "default", self.max_iter, stall_iter,
             lambda barrier: self if barrier is None else replace(self, ipopt_options={**rest, **barrier}),
-            lambda method, n: method.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=n))
+            lambda method, n: method.solve_from_guess(problem, x_guess, u_guess, c_guess, max_iter=n,
+                                                      verify=verify))
+
+    def solve_shape_retrying(self, problem, shape, sweep: float, stall_iter: int, verify=True) -> Solution:
+        """:meth:`solve_shape` with the stalled attempts retried under the other barriers
+        (:meth:`_solve_retrying`): a cold start that stalls near its optimum under one barrier
+        converges under another (the continuation's first circle, Earth -> Jupiter 2031-01-01 at
+        2 mm/s^2 with up to 2 km/s of departure excess: 600 iterations unconverged with the
+        adaptive barriers, 160 monotone, the same 421.1 d)."""
+        n_seg = self.segments or self.segments_for(sweep)
+        x_guess, u_guess, c_guess = _guess_from_shape(problem.sail, shape, n_seg, self.degree)
+        return self._solve_retrying(problem, x_guess, u_guess, c_guess, stall_iter=stall_iter,
+                                    verify=verify)
 
     def _forced(self, problem, sail):
         r0, v0 = problem.departure_state()
