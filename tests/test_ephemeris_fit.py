@@ -142,3 +142,63 @@ def test_fit_continues_smoothly_past_the_span_end():
         dt = overshoot_s / TU_S
         assert np.max(np.abs(out[:3] - (r_end + v_end * dt + 0.5 * acc_end * dt**2))) < ONE_KM_AU
         assert np.max(np.abs(out[3:] - (v_end + acc_end * dt))) < ONE_MM_S_VU
+
+
+def _kinked_orbit(t_kink: float, tau_s: float, dv_vu: float):
+    """A circular 1 AU orbit whose velocity turns by ``dv_vu`` (AU/TU, along the radius) over
+    ``tau_s`` seconds at ``t_kink``, like a close planetary pass: smooth, but bending on a
+    scale of hours inside a window of years."""
+
+    def state(et):
+        et = np.asarray(et, dtype=float)
+        t = et / TU_S
+        x = (et - t_kink) / tau_s
+        # position offset: dv * tau * log(cosh(x)) / TU_S integrates dv * (1 + tanh) / 2
+        soft = 0.5 * (x + np.logaddexp(x, -x) - np.log(2.0)) * tau_s / TU_S
+        rate = 0.5 * (1.0 + np.tanh(x))
+        r = np.stack([np.cos(t) + dv_vu * soft, np.sin(t), 0.0 * t], axis=1)
+        v = np.stack([-np.sin(t) + dv_vu * rate, np.cos(t), 0.0 * t], axis=1)
+        return r, v
+
+    return state
+
+
+def test_a_sharp_local_bend_is_fitted_with_nodes_packed_there():
+    # A bend of 3 km/s over two hours in ten years: the uniform halvings would need the hours'
+    # spacing everywhere (over 10^5 nodes, refused at MAX_NODES); local bumps pack them at it.
+    from esail.ephemeris.fit import MAX_NODES
+
+    a = parse_epoch("2028-01-01")
+    b = a + 10 * 365.25 * 86400.0
+    kink = a + 1234.5 * 86400.0
+    state = _kinked_orbit(kink, 7200.0, 3.0 / VU_KM_S)
+    fit = fit_state("Kinked", "synthetic", state, (a - 1e8, b + 1e8), a, b, initial_spacing_days=2.0)
+    assert fit.local_refinements >= 1 and fit.refinements == 0
+    assert fit.n_nodes < 10_000 < MAX_NODES
+    assert all(abs(c - kink) < 3 * 86400.0 for c, _, _ in fit.stretch.bumps)
+    # measured independently of the fit's own check points: random epochs, dense at the bend
+    rng = np.random.default_rng(3)
+    et = np.concatenate([rng.uniform(a, b, 2000), kink + rng.uniform(-2, 2, 2000) * 86400.0])
+    got = np.asarray(fit.function.map(et.size)(et.reshape(1, -1))).T
+    r_ref, v_ref = state(et)
+    assert np.max(np.linalg.norm(got[:, :3] - r_ref, axis=1)) * AU_KM <= 1.0  # km
+    assert np.max(np.linalg.norm(got[:, 3:] - v_ref, axis=1)) * VU_KM_S * 1e3 <= 0.01  # m/s
+    # the velocity is the position's derivative through the stretched time
+    d = 10.0
+    slope = (np.asarray(fit.function(kink + d)).ravel()[:3] - np.asarray(fit.function(kink - d)).ravel()[:3]) / (2 * d)
+    assert np.allclose(slope * TU_S, np.asarray(fit.function(kink)).ravel()[3:], atol=1e-9)
+
+
+def test_a_discontinuous_source_is_refused_not_fitted_for_ever():
+    from esail.errors import ConvergenceError
+
+    a = parse_epoch("2028-01-01")
+    b = a + 2 * 365.25 * 86400.0
+
+    def jumpy(et):
+        r, v = _kinked_orbit(a, 1.0, 0.0)(et)
+        r[np.asarray(et) > a + 300.5 * 86400.0, 1] += 1e-3  # a 150 000 km jump
+        return r, v
+
+    with pytest.raises(ConvergenceError, match="could not fit"):
+        fit_state("Jumpy", "synthetic", jumpy, (a - 1e8, b + 1e8), a, b, initial_spacing_days=2.0)

@@ -123,18 +123,30 @@ def test_state_warns_far_from_the_elements_epoch_and_names_the_model():
     assert "2.6 years from their epoch" in far.stderr and "--kernel" in far.stderr
 
 
-def test_a_close_planetary_encounter_is_refused_quickly_not_fitted_for_minutes():
+def test_a_close_planetary_encounter_is_fitted_with_nodes_packed_at_it():
     # Apophis passes 38 000 km from Earth on 2029-04-13: its N-body orbit bends there on a
-    # scale of hours, which the uniform CasADi fit would follow with 4e5 nodes and minutes.
-    # Refused at MAX_NODES instead (measured 1.3 s; it ran over 300 s before).
-    from esail.ephemeris.fit import MAX_NODES
-    from esail.errors import ConvergenceError
+    # scale of hours, which the uniform fit could follow only with 4e5 nodes and minutes (it
+    # was refused at MAX_NODES). The fit packs its nodes at the pass instead (measured 2.1 s,
+    # 3964 nodes, 4 bumps, 0.15 km), and the pass is real: the orbit after it is not the
+    # two-body one.
+    from esail.problem import _clip
+    from esail.units import AU_KM
 
     problem = Rendezvous("apophis", "2028-01-01", ESail(1.0))
-    with pytest.raises(ConvergenceError, match="--propagation two-body") as caught:
-        problem.arrival_function()
-    assert "Apophis" in str(caught.value) and MAX_NODES < 1e5
-    assert Rendezvous("apophis", "2028-01-01", ESail(1.0), propagation="two-body").arrival_function()
+    source = problem.arrival_boundary.source
+    fit = source.fit(*_clip(problem._reach_span(), source.span))
+    assert fit.local_refinements >= 1 and fit.n_nodes < 10_000 and fit.max_error_km <= 1.0
+    passing = parse_epoch("2029-04-13T21:46")
+    assert any(abs(c - passing) < 86400.0 for c, _, _ in fit.stretch.bumps)
+    et = passing + np.linspace(-2, 2, 401) * 86400.0
+    got = np.asarray(fit.function.map(et.size)(et.reshape(1, -1))).T
+    r_ref, _ = source.state(et)
+    assert np.max(np.linalg.norm(got[:, :3] - r_ref, axis=1)) * AU_KM <= 1.0
+    later = parse_epoch("2030-01-01")
+    kepler = Rendezvous("apophis", "2028-01-01", ESail(1.0), propagation="two-body")
+    r_two, _ = kepler.arrival_boundary.source.state(np.array([later]))
+    r_n, _ = source.state(np.array([later]))
+    assert np.linalg.norm(r_two - r_n) * AU_KM > 1e5  # km: the encounter moved it
 
 
 def test_problem_files_hold_the_ephemeris_and_propagation(tmp_path):
