@@ -133,6 +133,16 @@ class _Leg:
         view.stage = stage
         return view
 
+    def with_objective(self, kind: str):
+        """This problem with another arrival objective ("min-time", "max-vinf"), as a problem
+        of its own (its fields rebuilt, so a later ``dataclasses.replace`` keeps it)."""
+        import dataclasses
+
+        if "objective" in {f.name for f in dataclasses.fields(self)}:
+            return dataclasses.replace(self, objective=kind)
+        arrival = dataclasses.replace(self.arrival_boundary, objective_kind=kind)
+        return self.with_arrival(arrival, stage=f"{self.label()}, objective {kind}")
+
     def without_path_limits(self):
         """This problem without its distance limits (the start of :mod:`esail.methods.limits`)."""
         from .boundaries import PathLimits

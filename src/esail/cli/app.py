@@ -386,6 +386,11 @@ def _method_line(sol) -> str:
                  f"{sum(st.get('iterations') or 0 for st in stages)} iterations")
         if name == "hybrid":
             line += " (no Bezier stage: a thrust-dominated far target)"
+    elif info.get("objective_continuation"):  # (max-vinf: esail.methods.objective)
+        first = info["objective_continuation"][0]
+        line += (f"; from the minimum-time flyby ({_fmt(first.get('tf_days'), '.2f')} d, "
+                 f"{'verified' if first.get('verified') else 'not verified'}), "
+                 f"warm start: {info.get('warm_start') or 'none (own guesses)'}")
     elif name == "hybrid" and info.get("bezier_skipped"):  # (a kind the shapes cannot pose)
         line += f"; no Bezier stage ({info['bezier_skipped']}), direct from its own guesses"
     elif name == "hybrid":

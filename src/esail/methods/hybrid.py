@@ -139,6 +139,15 @@ class Hybrid:
             sol.method = self.to_dict()
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
+        from . import objective
+
+        if objective.applies(problem):
+            # From this method's minimum-time flyby (methods/objective.py): the Bezier shapes
+            # cannot pose the largest arrival speed, the minimum-time flyby is theirs.
+            sol = objective.solve(self, self.direct, problem, cold=self._cold_direct())
+            sol.method = self.to_dict()
+            sol.info["wall_time_s"] = time.perf_counter() - t0
+            return sol
         skipped = bezier_skipped(problem)
         if skipped is not None:
             # The direct method's own path, saying why.

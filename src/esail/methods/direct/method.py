@@ -125,6 +125,10 @@ class Direct:
 
         if limits.applies(problem):
             return limits.solve(self, self, problem)
+        from .. import objective
+
+        if objective.applies(problem):
+            return objective.solve(self, self, problem)
         if self.revs is None and self.segments is None:
             from .. import continuation  # thrust-dominated far targets (docs/direct.md)
 
