@@ -1,7 +1,7 @@
 """The largest arrival speed (``objective="max-vinf"``, a kinetic impactor) by continuation from
 the minimum-time flyby: solve the same flyby in minimum time first (its flight-time bound and
 excess bounds kept), then the max-vinf NLP warm-started from that feasible answer, and the
-direct method's own guesses only if that fails.
+direct method's own guesses where that fails or ends inside the flight-time bound.
 
 Why (measured 2026-12-22, Earth -> Venus 2028-01-01, E-sail 1 mm/s^2 always on, at most 450
 days): the direct method's cold guesses ran 2000, 2000 and 1869 iterations without a feasible
