@@ -134,12 +134,7 @@ class _Leg:
         return view
 
     def with_objective(self, kind: str):
-        """This problem with another arrival objective ("min-time", "max-vinf"), as a problem
-        of its own (its fields rebuilt, so a later ``dataclasses.replace`` keeps it)."""
-        import dataclasses
-
-        if "objective" in {f.name for f in dataclasses.fields(self)}:
-            return dataclasses.replace(self, objective=kind)
+        """This problem with another arrival objective ("min-time", "max-vinf")."""
         arrival = dataclasses.replace(self.arrival_boundary, objective_kind=kind)
         return self.with_arrival(arrival, stage=f"{self.label()}, objective {kind}")
 
@@ -428,6 +423,11 @@ class Rendezvous(_Leg):
         return fixed
 
     depart_window = None
+
+    def with_objective(self, kind: str):
+        """This problem with another ``objective``, its fields rebuilt (so a later
+        ``dataclasses.replace``, as the throttle relaxation does, keeps it)."""
+        return dataclasses.replace(self, objective=kind)
 
     def label(self) -> str:
         if self.stage:

@@ -46,6 +46,8 @@ if TYPE_CHECKING:
 
 TWO_PI = 2.0 * math.pi
 DEGREE = 5
+ORDER = DEGREE + 1
+"""The interpolant's order: its error falls as the node spacing to this power."""
 PAD_NODES = 8
 """Nodes added beyond each end of the window: the not-a-knot end conditions of the spline are
 its least accurate part, so they are pushed outside the window (where the span allows)."""
@@ -121,14 +123,16 @@ class Stretch:
 
     bumps: tuple = ()
 
-    def __call__(self, et):
-        from scipy.special import erf
-
-        et = np.asarray(et, dtype=float)
-        u = et.copy()
+    def _map(self, et, erf):
+        u = et
         for c, w, k in self.bumps:
             u = u + k * w * (0.5 * math.sqrt(math.pi)) * erf((et - c) / w)
         return u
+
+    def __call__(self, et):
+        from scipy.special import erf
+
+        return self._map(np.array(et, dtype=float), erf)
 
     def rate(self, et):
         et = np.asarray(et, dtype=float)
@@ -141,8 +145,6 @@ class Stretch:
         """et with u(et) = ``u`` (an array within [u(lo), u(hi)]): bisection, the map being
         strictly increasing, to a microsecond."""
         u = np.asarray(u, dtype=float)
-        if not self.bumps:
-            return u.copy()
         a = np.full(u.shape, float(lo))
         b = np.full(u.shape, float(hi))
         for _ in range(80):
@@ -155,10 +157,7 @@ class Stretch:
         return 0.5 * (a + b)
 
     def symbolic(self, ca, et):
-        u = et
-        for c, w, k in self.bumps:
-            u = u + k * w * (0.5 * math.sqrt(math.pi)) * ca.erf((et - c) / w)
-        return u
+        return self._map(et, ca.erf)
 
     def with_bump(self, c: float, w: float, k: float) -> "Stretch":
         return Stretch(self.bumps + ((float(c), float(w), float(k)),))
@@ -223,7 +222,7 @@ def _state_functions(ca, name: str, spline, a: float, h: float, lo: float, hi: f
     slope = ca.jacobian(value, w)
     taylor = ca.Function(f"{name}_taylor", [w], [value, slope, ca.jacobian(slope, w)])
     et = ca.SX.sym("et")
-    u = (et - a) / h if not stretch.bumps else (stretch.symbolic(ca, et) - float(stretch(a))) / h
+    u = (stretch.symbolic(ca, et) - float(stretch(a))) / h
     inside = ca.fmin(ca.fmax(u, lo), hi)
     beyond = u - inside  # 0 inside the nodes
     r0, r1, r2 = taylor(inside)
@@ -310,7 +309,7 @@ def fit_state(
             break
         ratio = np.maximum(e_km / tol_km, e_m_s / tol_m_s)
         bad = ratio > 1.0
-        sharp = local > 0 or float(np.max(ratio)) > 2.0 ** (2 * DEGREE - 4)
+        sharp = local > 0 or float(np.max(ratio)) > 2.0 ** ORDER
         if (sharp and np.count_nonzero(bad) <= LOCAL_FRACTION * len(check)
                 and local < _MAX_LOCAL_REFINEMENTS and np.all(np.isfinite(ratio))):
             # Dense nodes where the error is, a bump per run of failing check points: centred
@@ -320,7 +319,7 @@ def fit_state(
                 worst = first + int(np.argmax(ratio[first:last + 1]))
                 left, right = check[max(first - 1, 0)], check[min(last + 1, len(check) - 1)]
                 width = max(WIDTH_FACTOR * (right - left), 1.0)
-                gain = min(_MAX_BUMP_GAIN, max(2.0, 2.0 * float(ratio[worst]) ** (1.0 / 6.0)))
+                gain = min(_MAX_BUMP_GAIN, max(2.0, 2.0 * float(ratio[worst]) ** (1.0 / ORDER)))
                 c = float(check[worst])
                 stretch = stretch.with_bump(c, width, float(stretch.rate(c)) * (gain - 1.0))
             local += 1

@@ -58,8 +58,6 @@ def solve(min_time_method, direct, problem, cold=None):
         warm = direct.solve_from_solution(problem, fast, stall_iter=WARM_STALL_ITER)
         if warm.converged and not warm.verified and direct.segments is None:
             warm = direct.refine(problem, warm)
-        elif warm.verification is None:
-            warm.verify()
         tried.append({"stage": "from the minimum-time flyby", "converged": warm.converged,
                       "verified": warm.verified, "tf_days": warm.tf_days, "iterations": warm.iterations})
         best = warm
