@@ -247,22 +247,29 @@ def test_mapped_graph_gives_the_same_solve_as_the_inlined_one(earth_mars):
         esail.Direct(graph="dense")
 
 
-def test_refinement_from_a_coarse_optimum_that_misses_converges():
-    """Earth -> Venus 2029-04-01: the first candidate converges on 30 segments to 435.28 d but
-    misses by 143 km; the re-solve on 52 segments used to leave for an infeasible 303 d point
-    (the CLI then exited 3). Measured after the fix: 434.34 d, 111 iterations, 5.1 km.
-    Which optimum the first candidate reaches depends on the machine (IPOPT's linear algebra
-    runs on OpenBLAS, whose kernels differ by CPU: on an AMD EPYC it is 595.65 d, missing by
-    85 km); the property is that the refinement stays on the coarse optimum's family."""
+@pytest.mark.parametrize("target, depart", [("mars", "2029-02-01"), ("venus", "2028-06-01")])
+def test_refinement_from_a_coarse_optimum_that_misses_converges(target, depart):
+    """A converged optimum on too coarse a mesh (10 segments) misses the target; its re-solve on
+    a finer mesh (REFINE_IPOPT, from the coarse optimum interpolated) verifies and stays on the
+    coarse optimum's family. Measured 2026-12-22: Mars 504.13 -> 503.89 d, Venus 454.92 ->
+    454.09 d, each refined once.
+
+    It used to start from the first candidate's own mesh on Earth -> Venus 2029-04-01 (435.28 d
+    on 30 segments, 143 km miss, whose re-solve on 52 segments once left for an infeasible 303 d
+    point); which optimum, if any, that cold start reaches turned out to depend on the last bits
+    of the derivatives (OpenBLAS's kernels by CPU; the assembled Jacobian and Hessian of
+    transcription._assembled_derivatives): 435.28 d, 595.65 d, or no convergence. The coarse
+    mesh makes the starting optimum deterministic."""
     from esail.methods import guess
 
-    problem = Rendezvous("venus", depart="2029-04-01", sail=ESail(1.0))
-    method = esail.Direct()
-    coarse = method.solve_from_shape(problem, guess.candidates(problem, problem.sail.ac)[0])
+    problem = Rendezvous(target, depart=depart, sail=ESail(1.0))
+    coarse_method = esail.Direct(segments=10)
+    coarse = next(sol for sol in (coarse_method.solve_from_shape(problem, cand)
+                                  for cand in guess.candidates(problem, problem.sail.ac)) if sol.converged)
     assert coarse.converged and not coarse.verified, coarse.verdict()
-    fine = method.refine(problem, coarse)
+    fine = esail.Direct().refine(problem, coarse)
     assert fine.verified, fine.info["mesh_refinements"]
-    assert len(fine.kappa) > 30 and abs(fine.tf_days - coarse.tf_days) < 0.01 * coarse.tf_days
+    assert len(fine.kappa) > 10 and abs(fine.tf_days - coarse.tf_days) < 0.01 * coarse.tf_days
 
 
 @pytest.mark.slow
@@ -279,3 +286,48 @@ def test_a_stalled_refinement_is_retried_with_another_barrier():
     assert sol.converged and sol.verified, sol.solver_status
     assert abs(sol.tf_days - 585.42) < 0.1  # days
     assert sol.info["restarts"][0]["converged"] is False  # the first barrier stalled, the retry won
+
+
+_KINDS = {
+    "rendezvous": dict(target="mars", depart="2029-02-01"),
+    "always on": dict(target="didymos", depart="2031-01-01", sail=ESail(1.0, throttle="on")),
+    "photon": dict(target="venus", depart="2029-04-01", sail=esail.PhotonSail(1.0)),
+    "free departure": dict(target="mars", depart="2029-02-20", depart_between=("2029-02-01", "2029-03-20")),
+    "vinf departure, flyby with bounds": dict(target="mars", depart="2029-02-01", vinf_depart_km_s=2.0,
+                                              arrive="flyby", vinf_arrive_min_km_s=1.0, vinf_arrive_max_km_s=9.0),
+    "orbit, r_min": dict(target="jupiter", depart="2031-01-01", arrive="orbit", r_min_au=0.9, r_max_au=6.0),
+    "max-vinf": dict(target="venus", depart="2028-06-01", arrive="flyby", objective="max-vinf", max_days=450),
+}
+
+
+@pytest.mark.parametrize("graph", ["sx", "mx"])
+@pytest.mark.parametrize("kind", sorted(_KINDS))
+def test_assembled_derivatives_equal_casadis_own(kind, graph):
+    """The Jacobian and Lagrangian Hessian put together from one segment's derivatives
+    (transcription._assembled_derivatives) equal CasADi's own derivatives of the whole NLP,
+    at a random point with random multipliers, for every boundary kind, sail and control form."""
+    import casadi as ca
+
+    from esail.methods.direct.transcription import _symbolic
+
+    args = dict(_KINDS[kind])
+    problem = Rendezvous(sail=args.pop("sail", ESail(1.0)), **args)
+    _, *ephemerides = problem.epoch_functions()
+    rng = np.random.default_rng(7)
+    for lifted in (True, False):
+        built = _symbolic(problem, 6, 3, ephemerides, lifted=lifted, graph=graph)
+        nlp, mine = built["nlp"], built["derivatives"]()
+        x, p, f, g = nlp["x"], nlp["p"], nlp["f"], nlp["g"]
+        lam = type(x).sym("lam", g.numel())
+        own_jac = ca.Function("j", [x, p], [ca.jacobian(g, x)])
+        own_hess = ca.Function("h", [x, p, lam], [ca.triu(ca.hessian(0.7 * f + ca.dot(lam, g), x)[0])])
+        w0 = 0.5 + rng.random(x.numel())
+        lam0 = rng.normal(size=g.numel())
+        p0 = problem.epoch_tu
+        g_mine, J_mine = (np.asarray(ca.DM(v)) for v in mine["jac_g"](w0, p0))
+        J_own = np.asarray(ca.DM(own_jac(w0, p0)))
+        np.testing.assert_allclose(g_mine.ravel(), np.asarray(ca.Function("g", [x, p], [g])(w0, p0)).ravel())
+        np.testing.assert_allclose(J_mine, J_own, rtol=1e-12, atol=1e-12 * np.abs(J_own).max())
+        H_mine = np.asarray(ca.DM(mine["hess_lag"](w0, p0, 0.7, lam0)))
+        H_own = np.asarray(ca.DM(own_hess(w0, p0, lam0)))
+        np.testing.assert_allclose(H_mine, H_own, rtol=1e-12, atol=1e-12 * np.abs(H_own).max())

@@ -40,9 +40,11 @@ def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, g
     with _SOLVERS_LOCK:
         entry = _SOLVERS.pop(key, None)
     if entry is None:
-        nlp = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)["nlp"]
+        symbolic = _symbolic(problem, n_seg, degree, ephemerides, lifted, graph)
+        nlp = symbolic["nlp"]
+        derivatives = symbolic["derivatives"]() if "derivatives" in symbolic else {}
         monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
-        entry = (ca.nlpsol("direct", "ipopt", nlp, {**opts, "iteration_callback": monitor}), monitor)
+        entry = (ca.nlpsol("direct", "ipopt", nlp, {**opts, **derivatives, "iteration_callback": monitor}), monitor)
     with _SOLVERS_LOCK:
         while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
             _SOLVERS.popitem(last=False)

@@ -55,9 +55,13 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     states, flight-time bounds and the departure window are variable bounds, not expressions.
 
     ``graph``: "sx" inlines every segment into one SX graph (fastest per IPOPT iteration);
-    "mx" maps one SX segment function over the mesh, which CasADi differentiates once, so the
-    IPOPT instance builds in a fraction of the time (Earth -> Mars, 30 segments: 0.1 s against
-    0.4 s) at some cost per iteration (0.45 s against 0.33 s for 41 iterations).
+    "mx" maps one SX segment function over the mesh, so the IPOPT instance builds in a fraction
+    of the time. Either way the Jacobian and Hessian IPOPT evaluates are assembled from one
+    segment's (``"derivatives"`` in the result, :func:`_assembled_derivatives`). Measured
+    2026-12-22, Earth -> Mars on 30 / 120 segments: "sx" builds in 0.24 / 0.99 s, "mx" in
+    0.04 / 0.07 s; the Hessian, Jacobian and constraints evaluate in 2.2 / 8.2 ms for "sx" and
+    2.4 / 9.2 ms for "mx". (Before, CasADi differentiated the graphs itself: "sx" built in
+    0.63 s on 30 segments, and "mx" evaluated in 9 ms.)
     """
     import casadi as ca
 
@@ -137,7 +141,97 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     w = ca.vertcat(w, *extra)
     if objective is None:
         objective = tf if problem.tf_fixed is None else 0 * tf
-    return {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
+    out = {"nlp": {"x": w, "p": epoch, "f": objective, "g": g}, "n_pts": n_pts}
+    out["derivatives"] = lambda: _assembled_derivatives(
+        w, epoch, objective, g, segment, gfun, ca.vertcat(*terminal), (starts, U, Cs, ends), n_seg, degree)
+    return out
+
+
+def _assembled_derivatives(w, epoch, objective, g, segment, gfun, terminal, per_segment, n_seg: int,
+                           degree: int) -> dict:
+    """IPOPT's constraint Jacobian and Lagrangian Hessian of :func:`_symbolic`'s NLP, put
+    together from one segment's derivatives instead of CasADi differentiating the whole
+    graph (``casadi.nlpsol``'s ``jac_g`` and ``hess_lag`` options).
+
+    The defects of segment k depend only on its own collocation states, its controls, the
+    Sundman constant and the next node (linearly), so their derivatives are one small SX
+    function's, mapped over the segments (``per_segment``: their states, controls, the constant
+    and the next nodes) and placed at each one's rows and columns; the control
+    set's rows likewise; the boundaries' and path limit's rows (a few, touching few variables)
+    are differentiated directly. The same values as CasADi's own derivatives, to rounding
+    (tests/test_direct.py compares them), for a fraction of the work (:func:`_symbolic`).
+    """
+    import casadi as ca
+
+    nx = NX * (degree + 1)  # one segment's collocation states, and its rows of defects
+    nw = w.numel()
+    ps, us, cs, xn = (ca.SX.sym(n, k) for n, k in (("P", nx), ("u", 4), ("c", 1), ("xn", NX)))
+    defects = segment(ps, us, cs, xn)
+    local = ca.vertcat(ps, us, cs)  # the next node enters linearly: no second derivatives
+    lam_seg = ca.SX.sym("lam", nx)
+    set_out = gfun(us)
+    n_set = set_out.numel()
+    lam_set = ca.SX.sym("lam", n_set)
+    seg_jac = ca.Function("seg_jac", [ps, us, cs, xn], [ca.jacobian(defects, ca.vertcat(local, xn))])
+    seg_hess = ca.Function("seg_hess", [ps, us, cs, lam_seg], [ca.hessian(ca.dot(lam_seg, defects), local)[0]])
+    set_jac = ca.Function("set_jac", [us], [ca.jacobian(set_out, us)])
+    set_hess = ca.Function("set_hess", [us, lam_set], [ca.hessian(ca.dot(lam_set, set_out), us)[0]])
+
+    sym = type(w).sym
+    lam_f, lam_g = sym("lam_f"), sym("lam_g", g.numel())
+    n_dyn = nx * n_seg
+    i_u = n_dyn + NX  # the variables: every point's state, the controls, the constant c, ...
+    i_c = i_u + 4 * n_seg
+    # Each segment's variables in its block functions' order: states, controls, c, next node.
+    seg = np.arange(n_seg)[:, None]
+    cols = np.hstack([seg * nx + np.arange(nx), i_u + 4 * seg + np.arange(4), np.full((n_seg, 1), i_c),
+                      (seg + 1) * nx + np.arange(NX)])
+    u_cols = cols[:, nx: nx + 4]
+    states, controls, c, nodes = per_segment
+    c_all = ca.repmat(c, 1, n_seg)
+    lam_dyn = ca.reshape(lam_g[: n_dyn], nx, n_seg)
+    lam_sets = ca.reshape(lam_g[n_dyn: n_dyn + n_set * n_seg], n_set, n_seg)
+
+    def mapped(fn, args, row_of, col_of):
+        """fn over every segment: (global rows, global columns, nonzeros) of its blocks."""
+        r, c = (np.asarray(i) for i in fn.sparsity_out(0).get_triplet())
+        values = fn.map(n_seg)(*args)
+        return row_of(r), col_of(c), ca.vec(values.nz[:])
+
+    def direct(matrix, row0):
+        r, c = (np.asarray(i) for i in matrix.sparsity().get_triplet())
+        return row0 + r, c, ca.vec(matrix.nz[:])
+
+    row0 = n_dyn + n_set * n_seg
+    jac = _assemble(g.numel(), nw, [
+        mapped(seg_jac, [states, controls, c_all, nodes], lambda r: (seg * nx + r).ravel(), lambda c: cols[:, c].ravel()),
+        mapped(set_jac, [controls], lambda r: (n_dyn + seg * n_set + r).ravel(), lambda c: u_cols[:, c].ravel()),
+        direct(ca.jacobian(terminal, w), row0)], upper=False)
+    lagrangian = lam_f * objective + ca.dot(lam_g[row0:], terminal)
+    hess = _assemble(nw, nw, [
+        mapped(seg_hess, [states, controls, c_all, lam_dyn], lambda r: cols[:, r].ravel(), lambda c: cols[:, c].ravel()),
+        mapped(set_hess, [controls, lam_sets], lambda r: u_cols[:, r].ravel(), lambda c: u_cols[:, c].ravel()),
+        direct(ca.hessian(lagrangian, w)[0], 0)], upper=True)
+    return {"jac_g": ca.Function("nlp_jac_g", [w, epoch], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+            "hess_lag": ca.Function("nlp_hess_l", [w, epoch, lam_f, lam_g], [hess],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
+
+
+def _assemble(n_rows: int, n_cols: int, blocks, upper: bool):
+    """One sparse matrix (SX or MX, as the blocks' values) from blocks of (global rows, global
+    columns, nonzeros): summed where they overlap; with ``upper`` only the upper triangle
+    (IPOPT's Hessian)."""
+    import casadi as ca
+
+    rows = np.concatenate([r for r, _, _ in blocks]).astype(np.int64)
+    cols = np.concatenate([c for _, c, _ in blocks]).astype(np.int64)
+    values = ca.vertcat(*[v for r, _, v in blocks if r.size])
+    keep = np.flatnonzero(rows <= cols) if upper else np.arange(rows.size)
+    key = cols[keep] * n_rows + rows[keep]  # column-major: CasADi's order of nonzeros
+    unique, where = np.unique(key, return_inverse=True)
+    gather = ca.DM(ca.Sparsity.triplet(unique.size, rows.size, where.tolist(), keep.tolist()), 1.0)
+    pattern = ca.Sparsity.triplet(n_rows, n_cols, (unique % n_rows).tolist(), (unique // n_rows).tolist())
+    return type(values)(pattern, ca.mtimes(gather, values))
 
 
 def _bounds(problem, n_seg: int, degree: int, lifted: bool = True) -> dict:
