@@ -130,9 +130,12 @@ class Stretch:
         return u
 
     def __call__(self, et):
+        et = np.array(et, dtype=float)
+        if not self.bumps:  # the identity (every fit without a local refinement): no SciPy import
+            return et
         from scipy.special import erf
 
-        return self._map(np.array(et, dtype=float), erf)
+        return self._map(et, erf)
 
     def rate(self, et):
         et = np.asarray(et, dtype=float)
