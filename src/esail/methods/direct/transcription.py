@@ -58,10 +58,10 @@ def _symbolic(problem, n_seg: int, degree: int, ephemerides, lifted: bool = True
     "mx" maps one SX segment function over the mesh, so the IPOPT instance builds in a fraction
     of the time. Either way the Jacobian and Hessian IPOPT evaluates are assembled from one
     segment's (``"derivatives"`` in the result, :func:`_assembled_derivatives`). Measured
-    2026-12-22, Earth -> Mars on 30 / 120 segments: "sx" builds in 0.24 / 0.99 s, "mx" in
-    0.04 / 0.07 s; the Hessian, Jacobian and constraints evaluate in 2.2 / 8.2 ms for "sx" and
-    2.4 / 9.2 ms for "mx". (Before, CasADi differentiated the graphs itself: "sx" built in
-    0.63 s on 30 segments, and "mx" evaluated in 9 ms.)
+    2026-12-22, Earth -> Mars on 30 / 120 segments: "sx" builds in 0.22 / 0.95 s, "mx" in
+    0.037 / 0.063 s; the Hessian, Jacobian and constraints evaluate in 2.5 / 8.3 ms for "sx"
+    and 2.5 / 10.6 ms for "mx" (docs/direct.md; with CasADi's own derivatives of the graphs
+    "sx" built in 0.37 / 1.63 s and "mx" evaluated in 7.9 / 29.6 ms).
     """
     import casadi as ca
 
