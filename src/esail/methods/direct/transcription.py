@@ -187,31 +187,32 @@ def _assembled_derivatives(w, epoch, objective, g, segment, gfun, terminal, per_
     cols = np.hstack([seg * nx + np.arange(nx), i_u + 4 * seg + np.arange(4), np.full((n_seg, 1), i_c),
                       (seg + 1) * nx + np.arange(NX)])
     u_cols = cols[:, nx: nx + 4]
-    states, controls, c, nodes = per_segment
-    c_all = ca.repmat(c, 1, n_seg)
+    states, controls, sundman, nodes = per_segment
+    c_all = ca.repmat(sundman, 1, n_seg)
     lam_dyn = ca.reshape(lam_g[: n_dyn], nx, n_seg)
     lam_sets = ca.reshape(lam_g[n_dyn: n_dyn + n_set * n_seg], n_set, n_seg)
 
     def mapped(fn, args, row_of, col_of):
         """fn over every segment: (global rows, global columns, nonzeros) of its blocks."""
-        r, c = (np.asarray(i) for i in fn.sparsity_out(0).get_triplet())
+        rows, columns = (np.asarray(i) for i in fn.sparsity_out(0).get_triplet())
         values = fn.map(n_seg)(*args)
-        return row_of(r), col_of(c), ca.vec(values.nz[:])
+        return row_of(rows), col_of(columns), ca.vec(values.nz[:])
 
-    def direct(matrix, row0):
-        r, c = (np.asarray(i) for i in matrix.sparsity().get_triplet())
-        return row0 + r, c, ca.vec(matrix.nz[:])
+    def whole(matrix, row0):
+        """A matrix over all the variables, its rows from ``row0``."""
+        rows, columns = (np.asarray(i) for i in matrix.sparsity().get_triplet())
+        return row0 + rows, columns, ca.vec(matrix.nz[:])
 
     row0 = n_dyn + n_set * n_seg
     jac = _assemble(g.numel(), nw, [
-        mapped(seg_jac, [states, controls, c_all, nodes], lambda r: (seg * nx + r).ravel(), lambda c: cols[:, c].ravel()),
-        mapped(set_jac, [controls], lambda r: (n_dyn + seg * n_set + r).ravel(), lambda c: u_cols[:, c].ravel()),
-        direct(ca.jacobian(terminal, w), row0)], upper=False)
+        mapped(seg_jac, [states, controls, c_all, nodes], lambda r: (seg * nx + r).ravel(), lambda k: cols[:, k].ravel()),
+        mapped(set_jac, [controls], lambda r: (n_dyn + seg * n_set + r).ravel(), lambda k: u_cols[:, k].ravel()),
+        whole(ca.jacobian(terminal, w), row0)], upper=False)
     lagrangian = lam_f * objective + ca.dot(lam_g[row0:], terminal)
     hess = _assemble(nw, nw, [
-        mapped(seg_hess, [states, controls, c_all, lam_dyn], lambda r: cols[:, r].ravel(), lambda c: cols[:, c].ravel()),
-        mapped(set_hess, [controls, lam_sets], lambda r: u_cols[:, r].ravel(), lambda c: u_cols[:, c].ravel()),
-        direct(ca.hessian(lagrangian, w)[0], 0)], upper=True)
+        mapped(seg_hess, [states, controls, c_all, lam_dyn], lambda r: cols[:, r].ravel(), lambda k: cols[:, k].ravel()),
+        mapped(set_hess, [controls, lam_sets], lambda r: u_cols[:, r].ravel(), lambda k: u_cols[:, k].ravel()),
+        whole(ca.hessian(lagrangian, w)[0], 0)], upper=True)
     return {"jac_g": ca.Function("nlp_jac_g", [w, epoch], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
             "hess_lag": ca.Function("nlp_hess_l", [w, epoch, lam_f, lam_g], [hess],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])}
