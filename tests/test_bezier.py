@@ -317,3 +317,25 @@ def test_a_shape_found_again_from_another_guess_is_not_a_rival():
     same, close, far = shape(0, 11.4327 * (1 + 1e-12)), shape(2, 11.4327 * 1.03), shape(3, 11.4327 * 1.1)
     assert RIVAL_MARGIN == 0.05
     assert _rivals([best, same, close, far], best, RIVAL_MARGIN) == [close]
+
+
+def test_with_no_feasible_shape_every_other_count_is_a_rival_least_infeasible_first():
+    """The hybrid's rivals when no shape is feasible (Earth -> Mercury 2029-02-01: the least
+    infeasible shape's direct stage fails, two others' verify): the other counts' shapes, per
+    count its least infeasible, converged before failed, at most ``UNRANKED_RIVALS``; a count
+    with no finite flight time is none."""
+    from types import SimpleNamespace
+
+    from esail.methods.hybrid import UNRANKED_RIVALS, _rivals
+
+    def shape(revs, violation, converged=False, T=10.0):
+        return SimpleNamespace(revs=revs, feasible=False, converged=converged, shape=SimpleNamespace(T=T),
+                               feasibility={"max_violation": violation})
+
+    best, four_again = shape(4, 0.51), shape(4, 0.6)
+    five, six, six_worse, eight = shape(5, 0.78), shape(6, 1.77), shape(6, 2.5), shape(8, 1.03)
+    stalled_nine, no_time = shape(9, 3.0, converged=True), shape(7, 0.1, T=float("nan"))
+    assert UNRANKED_RIVALS == 3
+    got = _rivals([best, four_again, five, six, six_worse, eight, stalled_nine, no_time], best, 0.05)
+    assert got == [stalled_nine, five, eight]
+    assert _rivals([best, five, six_worse, six], best, 0.05) == [five, six]

@@ -164,3 +164,28 @@ def test_a_departure_excess_widens_what_the_reachability_check_allows():
     # A flyby's arrival velocity is free: no angular-momentum bound applies.
     Rendezvous("mars", "2029-02-01", sail=ESail(0.05), max_days=600, arrive="flyby")
     assert math.isfinite(Rendezvous("mars", "2029-02-01", arrive="orbit").arrival_boundary.shift_bounds[1])
+
+
+def test_an_orbit_and_a_min_time_flyby_tighten_to_the_rendezvous_they_relax():
+    """``tightened``: the rendezvous whose every trajectory also meets this end (the hybrid
+    solves it first when no Bezier shape is feasible). A rendezvous, a flyby with a lower
+    bound on its speed (zero relative speed is below it) and a max-vinf flyby have none."""
+    target = FixedStateSource(RF, VF)
+    assert OrbitOf(target, 2.0).tightened() == Arrival(target)
+    orbit = Arrival(target, shift_tu=0.5, shift_bounds=(-2.0, 3.0), epoch_span_tu=(-10.0, 10.0))
+    tight = orbit.tightened()
+    assert tight.kind == "rendezvous" and tight.pinned and tight.variables == 0
+    assert tight.shift_tu == 0.5 and tight.epoch_span_tu is None  # the phase the orbit starts from
+    for fly in (Flyby(target), Flyby(target, vinf_max_km_s=4.0), Flyby(target, vinf_min_km_s=0.0)):
+        assert fly.tightened().kind == "rendezvous"
+        assert fly.tightened().vinf_max_km_s is None and fly.tightened().constraint_bounds()[0].size == 6
+    assert Flyby(target, vinf_min_km_s=5.0).tightened() is None
+    assert Arrival(target, match="position", objective_kind="max-vinf").tightened() is None
+    assert Arrival(target).tightened() is None
+
+    mars = Rendezvous("mars", "2029-02-01", arrive="orbit")
+    view = mars.tightened()
+    assert view.arrival_boundary.kind == "rendezvous" and view.stage.endswith("as the rendezvous it relaxes")
+    assert view.boundary_structure() == Rendezvous("mars", "2029-02-01").boundary_structure()
+    assert mars.arrival_boundary.kind == "orbit"  # a view: the user's problem is unchanged
+    assert Rendezvous("mars", "2029-02-01").tightened() is None

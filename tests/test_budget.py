@@ -205,6 +205,15 @@ def test_a_stage_share_stops_that_stage_only():
             assert budget.stopped_status("User_Requested_Stop").startswith(
                 "stopped: the Bezier stage used its share")
         assert not run.expired()
+        # A share counted from now (a later stage's Bezier shapes: the hybrid's tighter
+        # problem) still has its 10 s; inside it, a nested share changes nothing.
+        with run.share(0.1, "the Bezier stage", from_now=True):
+            assert not run.expired()
+            with run.share(0.0, "inner"):
+                assert not run.expired()
+            run.share_deadline -= 10.0
+            assert run.expired() and not run.exhausted
+        assert not run.expired()
     with budget.solving() as run:  # no budget, no share
         with run.share(0.1, "x"):
             assert not run.expired()

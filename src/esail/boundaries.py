@@ -406,6 +406,21 @@ class Arrival:
         """The target's state the guesses aim at: read ``shift_tu`` after ``et``."""
         return self.source.state(np.asarray(et, dtype=float) + self.shift_tu * TU_S)
 
+    def tightened(self) -> "Arrival | None":
+        """The rendezvous this end relaxes, whose every trajectory also meets this end (None:
+        there is none, or this end is one). An orbit arrival (its phase free around 0) relaxes
+        the rendezvous at ``shift_tu``; a minimum-time flyby with no lower bound on its arrival
+        speed relaxes the rendezvous (zero relative speed is within any upper bound)."""
+        if self.objective_kind != "min-time":
+            return None
+        if self.match == "position":
+            if self.vinf_min_km_s:
+                return None
+            return replace(self, match="state", vinf_min_km_s=None, vinf_max_km_s=None)
+        if self.shift_bounds is not None:
+            return replace(self, shift_bounds=None, epoch_span_tu=None)
+        return None
+
     def with_shift(self, shift_tu: float, bounds: tuple | None = None, source=None) -> "Arrival":
         """This end with its target read ``shift_tu`` later (``bounds``: phase free around it)."""
         return replace(self, shift_tu=shift_tu, shift_bounds=bounds,

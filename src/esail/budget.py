@@ -69,14 +69,15 @@ class Run:
         return self.share_deadline is not None and time.monotonic() >= self.share_deadline
 
     @contextlib.contextmanager
-    def share(self, fraction: float, name: str):
-        """Let the stage inside use at most ``fraction`` of the whole budget (no limit when the
-        solve has none): a stage that only prepares the next (the hybrid's Bezier shapes) must
-        not spend what the stage that answers needs."""
+    def share(self, fraction: float, name: str, from_now: bool = False):
+        """Let the stage inside run until ``fraction`` of the whole budget is spent (no limit
+        when the solve has none; ``from_now``: for ``fraction`` of the budget from now on): a
+        stage that only prepares the next (the hybrid's Bezier shapes) must not spend what the
+        stage that answers needs. Inside another share, the outer one holds."""
         if self.max_time_s is None or self.share_deadline is not None:
             yield
             return
-        self.share_deadline = self.started + fraction * self.max_time_s
+        self.share_deadline = (time.monotonic() if from_now else self.started) + fraction * self.max_time_s
         self.share_name = name
         try:
             yield

@@ -133,6 +133,15 @@ class _Leg:
         view.stage = stage
         return view
 
+    def tightened(self):
+        """This problem with the rendezvous its arrival relaxes (:meth:`Arrival.tightened`),
+        or None: every trajectory of the one returned also solves this one, so its optimum
+        bounds this one's flight time from above and starts it."""
+        arrival = self.arrival_boundary.tightened()
+        if arrival is None:
+            return None
+        return self.with_arrival(arrival, stage=f"{self.label()}, as the rendezvous it relaxes")
+
     def with_objective(self, kind: str):
         """This problem with another arrival objective ("min-time", "max-vinf")."""
         arrival = dataclasses.replace(self.arrival_boundary, objective_kind=kind)

@@ -14,6 +14,7 @@ the direct NLP's own boundary variables. What the shapes cannot pose
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import time
 from dataclasses import dataclass
@@ -159,7 +160,7 @@ class Hybrid:
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         shape_problem = throttle.free_throttle(problem)
-        with run.share(BEZIER_SHARE, "the Bezier stage"):
+        with run.share(BEZIER_SHARE, "the Bezier stage", from_now=True):  # (also a tighter problem's, later)
             results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
         bez_build = self.bezier.build_time(shape_problem)
@@ -177,15 +178,31 @@ class Hybrid:
                             "check_points": r.feasibility["check_points"]} for r in results],
         }
         run.stage(f"hybrid: direct stage from the Bezier shape ({best.revs} revolutions)")
-        sol = self._from_shape(problem, best)
-        rivals = _rivals(results, best, self.rival_margin)
+        unranked = not best.feasible  # (no shape is: see _unranked)
+        cap = min(self.direct.max_iter, UNRANKED_MAX_ITER) if unranked else None
+        sol = self._from_shape(problem, best, max_iter=cap)
+        tighter = problem.tightened() if unranked else None
+        rivals = [] if tighter is not None else _rivals(results, best, self.rival_margin)
         stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
+        verified_at = run.elapsed_s() if sol.verified else None
         for rival in rivals:
             if run.expired():
                 break
+            share = None  # (the others, once one verified, when no shape is feasible)
+            if unranked and verified_at is not None and run.max_time_s is not None:
+                share = min(OTHER_SHAPES_SHARE, RIVAL_TIME_FACTOR * verified_at / run.max_time_s)
+                if run.elapsed_s() >= share * run.max_time_s:
+                    break
             run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
-            other = self._from_shape(problem, rival)
+            with run.share(share, "the other shapes") if share is not None else contextlib.nullcontext():
+                other = self._from_shape(problem, rival, max_iter=cap)
             if _better(other, sol):
+                sol = other
+            if verified_at is None and sol.verified:
+                verified_at = run.elapsed_s()
+        if tighter is not None and not run.expired():
+            other, stage["tighter"] = self._relaxed(problem, tighter)
+            if other is not None and _better(other, sol):
                 sol = other
         if not (sol.verified and sol.converged) and self.fallback and not run.expired():
             run.stage("hybrid: fallback, the direct method's own guesses")
@@ -261,16 +278,39 @@ class Hybrid:
         other = cold.solve_guesses(problem)
         return other if sol is None or _better(other, sol) else sol
 
+    def _relaxed(self, problem, tighter) -> tuple[Solution | None, dict]:
+        """``problem`` from the verified optimum of ``tighter``, the rendezvous its arrival
+        relaxes (:meth:`problem.tightened`), solved first by this method: a trajectory that
+        meets both ends, so the relaxed optimum found from it is no slower. Used when no Bezier
+        shape is feasible, in place of the other shapes' direct stages. Earth -> Mercury
+        2029-02-01 (E-sail 1 mm/s^2), orbit arrival: from its own four infeasible shapes the
+        direct stage verified 625.69 d at best (641.08, 836.66 d, one infeasible), slower than
+        the rendezvous' 613.03 d; from that rendezvous 612.86 d in 141 iterations.
+
+        Returns the relaxed solution (None when the rendezvous did not verify, or the budget
+        ran out) and a note of the rendezvous' outcome for the solution's ``info``."""
+        run = budget.current()
+        run.stage(f"hybrid: first {tighter.stage}")
+        first = self._solve(tighter)
+        note = {"tf_days": first.tf_days, "verified": first.verified, "status": first.solver_status}
+        if not first.verified or run.expired():
+            return None, note
+        run.stage("hybrid: the relaxed arrival from the rendezvous it relaxes")
+        sol = self.solve_from_solution(problem, first)
+        sol.info["warm_start"] = "the rendezvous this arrival relaxes"
+        return sol, note
+
     def _cold_direct(self) -> Direct:
         """The direct method with its own defaults (the warm stage's settings removed), for
         the cold fallback and the continuation path."""
         own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
         return dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx")
 
-    def _from_shape(self, problem, result) -> Solution:
-        """The direct stage from one Bezier shape (refined when it converges but misses)."""
+    def _from_shape(self, problem, result, max_iter: int | None = None) -> Solution:
+        """The direct stage from one Bezier shape (refined when it converges but misses;
+        ``max_iter`` caps the first solve, not the refinement)."""
         # The shape's departure excess and arrival shift start the direct NLP's own variables.
-        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep,
+        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep, max_iter=max_iter,
                                       values=result.shape.boundaries)
         sol.info.update({"revs": result.revs, "warm_start": "bezier"})
         if sol.converged and not sol.verified and self.direct.segments is None:
@@ -311,9 +351,13 @@ def _rivals(results, best, margin: float) -> list:
     """Shapes of other revolution counts (per count its feasible one, else its shortest)
     whose flight time is below the best shape's times (1 + margin): the Bezier ranking cannot
     tell such families apart (its flight times run 0.1 % to 17 % above the direct optima, and
-    a count whose NLP stalled may still be the better family), so the direct stage decides."""
+    a count whose NLP stalled may still be the better family), so the direct stage decides.
+
+    When no shape is feasible, every other count's shape is a rival, the least infeasible
+    first (:func:`_unranked`): an infeasible shape's violation says little about where the
+    direct stage goes from it."""
     if not best.feasible:
-        return []
+        return _unranked(results, best)
     out = {}
     for r in results:
         if r.revs == best.revs or not np.isfinite(r.shape.T) or r.shape.T > best.shape.T * (1.0 + margin):
@@ -324,6 +368,47 @@ def _rivals(results, best, margin: float) -> list:
         if r.revs not in out or key < out[r.revs][0]:
             out[r.revs] = (key, r)
     return [r for _, r in sorted(out.values(), key=lambda kr: kr[0])]
+
+
+OTHER_SHAPES_SHARE = 0.5
+RIVAL_TIME_FACTOR = 3.0
+"""With no feasible shape, once one direct stage has verified (``t`` s into the solve), the
+other shapes' stages may run only until ``RIVAL_TIME_FACTOR * t`` s, and at most until
+``OTHER_SHAPES_SHARE`` of the budget is spent (the direct method's rule for its other guesses,
+``direct.OTHER_GUESSES_SHARE``, is the second). Earth -> Mercury 2029-02-01 (E-sail 1
+mm/s^2): the first verified at 13 s (683.09 d), the best at 27 s (613.03 d); with the half
+budget alone the grid's cases that verified at once waited for the others until 55 s (Earth ->
+Mercury 2030-01-01 always on: 7.8 s -> 56.0 s, the same 608.31 d)."""
+
+UNRANKED_MAX_ITER = 600
+"""The direct stage's iteration cap when no shape is feasible (its first solve; a refinement
+has its own). Measured on Earth -> Mercury (E-sail 1 mm/s^2), the direct stages
+from infeasible shapes that verified took 46 to 387 iterations (2029-02-01: 46, 180, 164;
+2028-07-01: 276, 387, 253) and one 638 (an orbit arrival, 625.69 d, which its rendezvous then
+beat); the least infeasible shape of 2028-07-01 ran 1294 iterations and 67.5 s to
+Infeasible_Problem_Detected."""
+
+UNRANKED_RIVALS = 3
+"""At most this many other shapes get a direct stage when no shape is feasible (the Bezier
+method tries at most four revolution counts)."""
+
+
+def _unranked(results, best) -> list:
+    """With no feasible shape, the other counts' shapes (per count its least infeasible; those
+    with a finite flight time), the converged before the failed, then by violation. Earth ->
+    Mercury 2029-02-01 (E-sail 1 mm/s^2), four infeasible shapes: the least infeasible
+    (4 revolutions, violation 0.51) leads the direct stage to Infeasible_Problem_Detected after
+    456 iterations, and the cold guesses after it spent the rest of a 110 s budget on
+    iterations of 1.3 s each (inertia corrections); from the others' shapes the direct stage
+    verifies 683.09 d (5 revolutions, 1.4 s), 613.03 d (6, 4.5 s) and 891.98 d (8, 8.1 s)."""
+    out = {}
+    for r in results:
+        if r is best or r.revs == best.revs or not np.isfinite(r.shape.T):
+            continue
+        key = (0 if r.converged else 1, r.feasibility["max_violation"])
+        if r.revs not in out or key < out[r.revs][0]:
+            out[r.revs] = (key, r)
+    return [r for _, r in sorted(out.values(), key=lambda kr: kr[0])][:UNRANKED_RIVALS]
 
 
 def _better(a: Solution, b: Solution) -> bool:
