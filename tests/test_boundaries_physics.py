@@ -167,7 +167,12 @@ GRID = [("mars", "2030-06-01"), ("mars", "2031-10-01"), ("venus", "2029-02-01"),
 # shapes and the direct method started from its own guesses: the Mercury 2029 flyby had not
 # finished after 400 s, and Didymos 2029 with a 1 km/s excess landed on a slower family
 # (955.49 d against 862.67 d with none). With the Bezier stage for flybys, orbits and a
-# departure excess both pass (36 s for the three).
+# departure excess both pass (36 s for the three). Mercury failed again from 25af1f0 (measured
+# 2026-12-22): the rendezvous gave up at 132 s (all four shapes infeasible, the least infeasible
+# one's direct stage Infeasible_Problem_Detected), and the orbit arrival's 625.69 d was slower
+# than the rendezvous the other shapes reach (613.03 d). With every shape a rival and the orbit
+# solved from its rendezvous (hybrid._unranked, Hybrid._relaxed): 613.03, 588.38 and 612.87 d,
+# 99 s for the three.
 MERCURY = ("mercury", "2029-02-01")
 PHOTON = ("photon", 1.0)
 

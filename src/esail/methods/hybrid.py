@@ -371,6 +371,8 @@ def _rivals(results, best, margin: float) -> list:
 
 
 OTHER_SHAPES_SHARE = 0.5
+"""The share of the budget the other shapes' stages may use up to (see ``RIVAL_TIME_FACTOR``)."""
+
 RIVAL_TIME_FACTOR = 3.0
 """With no feasible shape, once one direct stage has verified (``t`` s into the solve), the
 other shapes' stages may run only until ``RIVAL_TIME_FACTOR * t`` s, and at most until
