@@ -358,16 +358,20 @@ def _rivals(results, best, margin: float) -> list:
     direct stage goes from it."""
     if not best.feasible:
         return _unranked(results, best)
+    close = [r for r in results if r.revs != best.revs and np.isfinite(r.shape.T)
+             and r.shape.T <= best.shape.T * (1.0 + margin)
+             # (not another count's guess that found the best shape itself)
+             and not (r.feasible and abs(r.shape.T - best.shape.T) <= SAME_SHAPE_RTOL * best.shape.T)]
+    return _best_per_count(close, lambda r: (0 if r.feasible else 1, r.shape.T))
+
+
+def _best_per_count(shapes, key) -> list:
+    """Per revolution count the shape with the smallest ``key``, those sorted by it."""
     out = {}
-    for r in results:
-        if r.revs == best.revs or not np.isfinite(r.shape.T) or r.shape.T > best.shape.T * (1.0 + margin):
-            continue
-        if r.feasible and abs(r.shape.T - best.shape.T) <= SAME_SHAPE_RTOL * best.shape.T:
-            continue  # another count's guess that found the best shape itself
-        key = (0 if r.feasible else 1, r.shape.T)
-        if r.revs not in out or key < out[r.revs][0]:
-            out[r.revs] = (key, r)
-    return [r for _, r in sorted(out.values(), key=lambda kr: kr[0])]
+    for r in shapes:
+        if r.revs not in out or key(r) < key(out[r.revs]):
+            out[r.revs] = r
+    return sorted(out.values(), key=key)
 
 
 OTHER_SHAPES_SHARE = 0.5
@@ -403,14 +407,8 @@ def _unranked(results, best) -> list:
     456 iterations, and the cold guesses after it spent the rest of a 110 s budget on
     iterations of 1.3 s each (inertia corrections); from the others' shapes the direct stage
     verifies 683.09 d (5 revolutions, 1.4 s), 613.03 d (6, 4.5 s) and 891.98 d (8, 8.1 s)."""
-    out = {}
-    for r in results:
-        if r is best or r.revs == best.revs or not np.isfinite(r.shape.T):
-            continue
-        key = (0 if r.converged else 1, r.feasibility["max_violation"])
-        if r.revs not in out or key < out[r.revs][0]:
-            out[r.revs] = (key, r)
-    return [r for _, r in sorted(out.values(), key=lambda kr: kr[0])][:UNRANKED_RIVALS]
+    others = [r for r in results if r.revs != best.revs and np.isfinite(r.shape.T)]
+    return _best_per_count(others, lambda r: (0 if r.converged else 1, r.feasibility["max_violation"]))[:UNRANKED_RIVALS]
 
 
 def _better(a: Solution, b: Solution) -> bool:
