@@ -19,7 +19,10 @@ The grid:
   orbit``), ``vinf2`` (leave with up to 2 km/s of excess, ``--vinf-depart 2``), ``rmin`` (stay
   outside a distance from the Sun the free rendezvous crosses, ``--r-min-au``) and ``impact``
   (the largest arrival speed within a flight time, ``--arrive flyby --objective max-vinf
-  --max-days D``), over a subset of targets, dates and sails (``boundary_cases``).
+  --max-days D``), over a subset of targets, dates and sails (``boundary_cases``);
+* ``leg``: transfers that do not leave Earth, return legs (Mars, Venus, Mercury and four
+  asteroids to Earth) and body to body (Mars <-> Venus, Ceres <-> Vesta, Mars -> Jupiter),
+  two dates each (``leg_cases``).
 
 Each case is classed: ``verified`` (exit 0), ``refused`` (exit 2: the tool said why),
 ``gave-up`` (exit 1 after the time budget), ``not-converged`` (exit 1), ``unverified``
@@ -311,6 +314,32 @@ def report(rows: list[dict]) -> None:
             print(f"  {r['class']:<13} {r['wall_s']:6.1f} s  {r['name']}: {r['message']}")
 
 
+# Legs that do not leave Earth (issue 12: "build the grid broadly"): the return legs of sample
+# returns and tours, and transfers between two other bodies. Mars -> Earth 2030-08-18 (E-sail
+# 1 mm/s^2, measured 2026-12-22): no Bezier shape feasible, the hybrid took 62 s to 1051.99 d
+# where the direct method alone verified 816.77 d in 14 s.
+LEG_PAIRS = [("mars", "earth"), ("venus", "earth"), ("mercury", "earth"), ("didymos", "earth"),
+             ("dionysus", "earth"), ("ceres", "earth"), ("psyche", "earth"), ("mars", "venus"),
+             ("venus", "mars"), ("ceres", "vesta"), ("vesta", "ceres"), ("mars", "jupiter")]
+
+
+def leg_cases(seed: int | None = None) -> list[dict]:
+    """``leg`` family: each pair at two departure years of the grid's, a rotating sail, 24 in all."""
+    years = dates(12, None if seed is None else random.Random(seed + 17))
+    cases = []
+    for i, (origin, target) in enumerate(LEG_PAIRS):
+        for j in (1, 4):
+            date = years[(i + j) % len(years)]
+            ac, throttle, kind = BOUNDARY_VARIANTS[(i + j // 4) % len(BOUNDARY_VARIANTS)]
+            name = f"leg {origin}>{target} {date} {kind} ac={ac:g} throttle={throttle}"
+            args = ["transfer", origin, target, "--depart", date, "--ac", f"{ac:g}",
+                    "--throttle", throttle, *(["--sail", kind] if kind != "esail" else [])]
+            api = {"target": target, "departure": origin, "depart": date,
+                   "sail": {"kind": kind, "ac_mm_s2": ac, "throttle": throttle}}
+            cases.append({"name": name, "args": args, "api": api, "expect": "solve"})
+    return cases
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--workers", type=int, default=2)
@@ -334,7 +363,8 @@ def main() -> None:
 
     if args.store is None:
         args.store = str(HERE / "out" / ("grid.sqlite" if args.seed is None else f"grid-seed{args.seed}.sqlite"))
-    cases = rendezvous_cases(args.step_months, args.seed) + point_cases() + boundary_cases(args.seed)
+    cases = (rendezvous_cases(args.step_months, args.seed) + point_cases() + boundary_cases(args.seed)
+             + leg_cases(args.seed))
     # A fixed shuffle: a run stopped part-way (or --limit) still samples every target and kind.
     random.Random(0).shuffle(cases)
     if args.only:

@@ -339,3 +339,54 @@ def test_with_no_feasible_shape_every_other_count_is_a_rival_least_infeasible_fi
     got = _rivals([best, four_again, five, six, six_worse, eight, stalled_nine, no_time], best, 0.05)
     assert got == [stalled_nine, five, eight]
     assert _rivals([best, five, six_worse, six], best, 0.05) == [five, six]
+
+
+def test_an_infeasible_shape_that_ran_off_starts_the_direct_stage_from_its_guess(monkeypatch):
+    """With no feasible shape, a shape whose sweep ran to more than ``RAN_OFF_SWEEP`` times its
+    guess's (Mars -> Earth 2030-08-18: 1.0 -> 12.1 revolutions, 509 -> 4556 d) is no warm start:
+    the direct stage starts from that guess's (T, sweep), as the direct method's own candidate,
+    with the direct method's cold settings. A shape whose flight time alone ran off (Earth ->
+    Apollo 2030-01-01 always on: 244 -> 1117 d, 1.6 -> 3.1 revolutions, the better start), or any
+    shape while one is feasible, starts the warm stage itself."""
+    import math
+    from types import SimpleNamespace
+
+    from esail.methods import Direct
+    from esail.methods.hybrid import RAN_OFF_START, RAN_OFF_SWEEP, WARM_START_IPOPT, Hybrid, _ran_off
+
+    rev = 2.0 * math.pi
+
+    def shape(T, sweep, guess_T=8.76, guess_sweep=1.0 * rev, feasible=False):
+        return SimpleNamespace(revs=1, feasible=feasible, converged=False,
+                               shape=SimpleNamespace(T=T, sweep=sweep, boundaries=None),
+                               guess=SimpleNamespace(T=guess_T, sweep=guess_sweep))
+
+    assert RAN_OFF_SWEEP == 3.0
+    ran, slower = shape(78.4, 12.1 * rev), shape(19.2, 3.06 * rev, guess_T=4.2, guess_sweep=1.6 * rev)
+    assert _ran_off(ran) and not _ran_off(slower)
+    assert not _ran_off(shape(66.6, 8.73 * rev, guess_sweep=3.39 * rev))  # (Psyche -> Earth: 2.6 times)
+    assert _ran_off(shape(5.0, 1.0 * rev, guess_sweep=3.1 * rev))  # (fewer revolutions too)
+    assert not _ran_off(shape(78.4, 12.1 * rev, feasible=True))
+    assert _ran_off(shape(float("nan"), float("nan")))
+
+    calls = []
+    unsolved = SimpleNamespace(converged=False, verified=False, info={})
+
+    def from_shape(self, problem, cand, max_iter=None, **kw):
+        calls.append(("cubic", cand.T, cand.sweep, cand.revs, self.lifted, dict(self.ipopt_options), max_iter))
+        return unsolved
+
+    def from_any_shape(self, problem, shape, sweep, max_iter=None, **kw):
+        calls.append(("shape", shape.T, sweep, None, self.lifted, dict(self.ipopt_options), max_iter))
+        return unsolved
+
+    monkeypatch.setattr(Direct, "solve_from_shape", from_shape)
+    monkeypatch.setattr(Direct, "solve_shape", from_any_shape)
+    hybrid = Hybrid()
+    sol = hybrid._from_shape(None, ran, max_iter=600, unranked=True)
+    assert calls.pop() == ("cubic", 8.76, 1.0 * rev, 1, True, {}, 600)
+    assert sol.info["warm_start"] == RAN_OFF_START
+    hybrid._from_shape(None, slower, max_iter=600, unranked=True)
+    assert calls.pop() == ("shape", 19.2, 3.06 * rev, None, False, WARM_START_IPOPT, 600)
+    hybrid._from_shape(None, ran, unranked=False)  # (a feasible shape exists)
+    assert calls.pop()[:2] == ("shape", 78.4)

@@ -25,6 +25,7 @@ from .. import budget
 from ..sail import ESail
 from ..solution import Solution
 from ..units import TU_DAYS
+from . import guess as guesses
 from . import throttle
 from .bezier import DEFAULT_CHECK_POINTS, DEFAULT_DEGREE, Bezier
 from .direct import Direct
@@ -180,7 +181,7 @@ class Hybrid:
         run.stage(f"hybrid: direct stage from the Bezier shape ({best.revs} revolutions)")
         unranked = not best.feasible  # (no shape is: see _unranked)
         cap = min(self.direct.max_iter, UNRANKED_MAX_ITER) if unranked else None
-        sol = self._from_shape(problem, best, max_iter=cap)
+        sol = self._from_shape(problem, best, max_iter=cap, unranked=unranked)
         tighter = problem.tightened() if unranked else None
         rivals = [] if tighter is not None else _rivals(results, best, self.rival_margin)
         stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
@@ -195,7 +196,7 @@ class Hybrid:
                     break
             run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
             with run.share(share, "the other shapes") if share is not None else contextlib.nullcontext():
-                other = self._from_shape(problem, rival, max_iter=cap)
+                other = self._from_shape(problem, rival, max_iter=cap, unranked=unranked)
             if _better(other, sol):
                 sol = other
             if verified_at is None and sol.verified:
@@ -306,16 +307,28 @@ class Hybrid:
         own = {k: v for k, v in self.direct.ipopt_options.items() if k not in WARM_START_IPOPT}
         return dataclasses.replace(self.direct, ipopt_options=own, lifted=True, graph="sx")
 
-    def _from_shape(self, problem, result, max_iter: int | None = None) -> Solution:
+    def _from_shape(self, problem, result, max_iter: int | None = None, unranked: bool = False) -> Solution:
         """The direct stage from one Bezier shape (refined when it converges but misses;
-        ``max_iter`` caps the first solve, not the refinement)."""
-        # The shape's departure excess and arrival shift start the direct NLP's own variables.
-        sol = self.direct.solve_shape(problem, result.shape, result.shape.sweep, max_iter=max_iter,
-                                      values=result.shape.boundaries)
-        sol.info.update({"revs": result.revs, "warm_start": "bezier"})
-        if sol.converged and not sol.verified and self.direct.segments is None:
-            sol = self.direct.refine(problem, sol)  # a mesh too coarse for the transcription error
-            sol.info["warm_start"] = "bezier"
+        ``max_iter`` caps the first solve, not the refinement). With no feasible shape
+        (``unranked``), from one that ran off (:func:`_ran_off`) the direct method's own cold
+        start from that shape's guess."""
+        if unranked and _ran_off(result):
+            # (The direct method's own start from the same (T, sweep): its cubic, not the
+            # shape's degree-n copy of it, whose controls differ by 1e-8 and, from a cold
+            # start, can lead IPOPT elsewhere: Mars -> Earth 2030-08-18, 175 iterations to
+            # 816.77 d from the cubic, 600 unconverged from its copy.)
+            direct, label = self._cold_direct(), RAN_OFF_START
+            cand = guesses.Candidate(result.guess.T, result.guess.sweep, result.revs)
+            sol = direct.solve_from_shape(problem, cand, max_iter=max_iter)
+        else:
+            # The shape's departure excess and arrival shift start the direct NLP's own variables.
+            direct, label = self.direct, "bezier"
+            sol = direct.solve_shape(problem, result.shape, result.shape.sweep, max_iter=max_iter,
+                                     values=result.shape.boundaries)
+        sol.info.update({"revs": result.revs, "warm_start": label})
+        if sol.converged and not sol.verified and direct.segments is None:
+            sol = direct.refine(problem, sol)  # a mesh too coarse for the transcription error
+            sol.info["warm_start"] = label
         sol.info["bezier_tf_days"] = result.shape.T * TU_DAYS
         return sol
 
@@ -409,6 +422,42 @@ def _unranked(results, best) -> list:
     verifies 683.09 d (5 revolutions, 1.4 s), 613.03 d (6, 4.5 s) and 891.98 d (8, 8.1 s)."""
     others = [r for r in results if r.revs != best.revs and np.isfinite(r.shape.T)]
     return _best_per_count(others, lambda r: (0 if r.converged else 1, r.feasibility["max_violation"]))[:UNRANKED_RIVALS]
+
+
+RAN_OFF_SWEEP = 3.0
+"""An infeasible Bezier shape whose azimuth sweep ended more than this factor from its guess's
+(either way) has run off to another revolution count's family: with no feasible shape the
+direct stage starts from its guess instead (the cubic of its (T, sweep), with the direct method's
+own cold settings), on a mesh sized for the candidate's count. Measured 2026-12-22 (E-sail, no
+feasible shape; sweeps in revolutions, guess -> shape):
+
+* Mars -> Earth 2030-08-18 (1 mm/s^2): the four shapes ran to 3.8 to 29 times their guesses'
+  sweeps, the least infeasible from 509 to 4556 d and 1.0 to 12.1 revolutions (a 303-segment
+  mesh); the direct stage from it took 552 iterations and 50 s to 1051.99 d, the command 62 s,
+  while the direct method alone verified 816.77 d in 14 s. From the guesses: 816.77 d in 24 s.
+* Where the shapes were the better starts, their sweeps grew less: Psyche -> Earth 2031-01-01
+  (0.5 mm/s^2), 1.8 and 2.6 times (4.16 -> 7.65 and 3.39 -> 8.73): from the shapes it verifies
+  in 56 s, from their guesses it gave up (600 iterations each; a rule of +2 revolutions);
+  Earth -> Apollo 2030-01-01 (1 mm/s^2 always on), 1.9 times with the flight time 4.6 times
+  (244 -> 1117 d): 982.15 d from the shape, 1955.41 d from its guess (a rule on the flight
+  time). The shapes that helped on Earth -> Mercury kept their guesses' sweeps.
+
+Three cases each way: a heuristic, not a law; cold solves are sensitive enough (docs/bezier.md)
+that a single case says little."""
+
+RAN_OFF_START = "the cubic guess of a Bezier shape that ran off"
+
+
+def _ran_off(result) -> bool:
+    """Whether an infeasible shape's sweep ran off from its guess's (``RAN_OFF_SWEEP``)."""
+    if result.feasible:
+        return False
+    sweep, guess = abs(result.shape.sweep), abs(result.guess.sweep)
+    if not (np.isfinite(result.shape.T) and np.isfinite(sweep)):
+        return True
+    if not guess > 0.0:
+        return False
+    return max(sweep / guess, guess / max(sweep, 1e-12)) > RAN_OFF_SWEEP
 
 
 def _better(a: Solution, b: Solution) -> bool:
