@@ -442,8 +442,8 @@ feasible shape; sweeps in revolutions, guess -> shape):
   (244 -> 1117 d): 982.15 d from the shape, 1955.41 d from its guess (a rule on the flight
   time). The shapes that helped on Earth -> Mercury kept their guesses' sweeps.
 
-Three cases each way: a heuristic, not a law; cold solves are sensitive enough (docs/bezier.md)
-that a single case says little."""
+One case for it, two against the looser rules tried first: a heuristic with its evidence, not a
+law; cold solves are sensitive enough (docs/bezier.md) that a single case says little."""
 
 RAN_OFF_START = "the cubic guess of a Bezier shape that ran off"
 
