@@ -137,13 +137,20 @@ def boundary_cases(seed: int | None = None) -> list[dict]:
                 date = years[(i + j) % len(years)]
                 ac, throttle, kind = BOUNDARY_VARIANTS[(f + i * 2 + j // 3) % len(BOUNDARY_VARIANTS)]
                 extra, keywords = flags(target)
-                name = f"{family} earth>{target} {date} {kind} ac={ac:g} throttle={throttle}"
-                args = ["transfer", "earth", target, "--depart", date, "--ac", f"{ac:g}",
-                        "--throttle", throttle, *(["--sail", kind] if kind != "esail" else []), *extra]
-                api = {"target": target, "depart": date, "sail": {"kind": kind, "ac_mm_s2": ac,
-                       "throttle": throttle}, **keywords}
-                cases.append({"name": name, "args": args, "api": api, "expect": "solve"})
+                cases.append(_case(family, "earth", target, date, (ac, throttle, kind), extra, keywords))
     return cases
+
+
+def _case(family: str, origin: str, target: str, date: str, variant, extra=(), keywords=None) -> dict:
+    """One case of a named family: its CLI arguments and the Rendezvous keywords they map onto
+    (``api``; the departure body only when it is not Earth, as the CLI's default)."""
+    ac, throttle, kind = variant
+    name = f"{family} {origin}>{target} {date} {kind} ac={ac:g} throttle={throttle}"
+    args = ["transfer", origin, target, "--depart", date, "--ac", f"{ac:g}",
+            "--throttle", throttle, *(["--sail", kind] if kind != "esail" else []), *extra]
+    api = {"target": target, **({"departure": origin} if origin != "earth" else {}), "depart": date,
+           "sail": {"kind": kind, "ac_mm_s2": ac, "throttle": throttle}, **(keywords or {})}
+    return {"name": name, "args": args, "api": api, "expect": "solve"}
 
 
 def run_api(spec: str, max_time: float) -> int:
@@ -330,13 +337,8 @@ def leg_cases(seed: int | None = None) -> list[dict]:
     for i, (origin, target) in enumerate(LEG_PAIRS):
         for j in (1, 4):
             date = years[(i + j) % len(years)]
-            ac, throttle, kind = BOUNDARY_VARIANTS[(i + j // 4) % len(BOUNDARY_VARIANTS)]
-            name = f"leg {origin}>{target} {date} {kind} ac={ac:g} throttle={throttle}"
-            args = ["transfer", origin, target, "--depart", date, "--ac", f"{ac:g}",
-                    "--throttle", throttle, *(["--sail", kind] if kind != "esail" else [])]
-            api = {"target": target, "departure": origin, "depart": date,
-                   "sail": {"kind": kind, "ac_mm_s2": ac, "throttle": throttle}}
-            cases.append({"name": name, "args": args, "api": api, "expect": "solve"})
+            variant = BOUNDARY_VARIANTS[(i + j // 4) % len(BOUNDARY_VARIANTS)]
+            cases.append(_case("leg", origin, target, date, variant))
     return cases
 
 
