@@ -12,6 +12,7 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -e '.[test,plots]'
+	$(BIN)/python -m compileall -q src/esail  # bytecode, as pip writes it for a wheel install
 	touch $(STAMP)
 
 run: $(STAMP)
