@@ -390,3 +390,53 @@ def test_an_infeasible_shape_that_ran_off_starts_the_direct_stage_from_its_guess
     assert calls.pop() == ("shape", 19.2, 3.06 * rev, None, False, WARM_START_IPOPT, 600)
     hybrid._from_shape(None, ran, unranked=False)  # (a feasible shape exists)
     assert calls.pop()[:2] == ("shape", 78.4)
+
+
+def test_with_no_feasible_shape_the_rivals_stop_at_an_iteration_count_not_a_time(monkeypatch):
+    """Once a direct stage has verified after n iterations of direct stages, the other
+    shapes' stages run RIVAL_ITERATIONS_FACTOR * n iterations more (inside a share that stops
+    IPOPT at that count), with or without a time budget: a count, so the answer is the same on
+    any load (with a floor of RIVAL_MIN_ITERATIONS). Scripted stages: the first verifies 900 d
+    after 100 iterations (the rivals may run to 400); the next verifies 800 d after 250 more; the third starts at 350 and is stopped at
+    400 by its share; the fourth does not start."""
+    from types import SimpleNamespace
+
+    from esail import budget
+    from esail.methods import Bezier
+    from esail.methods.hybrid import RIVAL_ITERATIONS_FACTOR, RIVAL_MIN_ITERATIONS, Hybrid, _rival_iterations
+
+    assert (RIVAL_ITERATIONS_FACTOR, RIVAL_MIN_ITERATIONS) == (3.0, 300)
+    assert _rival_iterations(1237, 1000) == 1237 + 711  # (Icarus 2028 photon 1: its rival ended at +336)
+    assert _rival_iterations(1039, 1000) == 1039 + 300  # the floor (Icarus 2029 photon 2: +199)
+
+    def shape(revs, violation):
+        return SimpleNamespace(revs=revs, feasible=False, converged=True, status="", iterations=10,
+                               solve_time_s=0.0, solve_cpu_s=0.0,
+                               shape=SimpleNamespace(T=10.0 + revs, sweep=6.3 * revs, boundaries=None),
+                               guess=SimpleNamespace(T=10.0 + revs, sweep=6.3 * revs),
+                               feasibility={"max_violation": violation, "check_points": 10})
+
+    shapes = [shape(1, 0.1), shape(2, 0.2), shape(3, 0.3), shape(4, 0.4)]
+    monkeypatch.setattr(Bezier, "solve_shapes", lambda self, problem: shapes)
+    monkeypatch.setattr(Bezier, "build_time", lambda self, problem: 0.0)
+    script = {1: (100, True, 900.0), 2: (250, True, 800.0), 3: (100, False, 700.0), 4: (50, True, 100.0)}
+
+    for max_time_s in (None, 1000.0):
+        seen = []
+
+        def from_shape(self, problem, result, max_iter=None, unranked=False):
+            run = budget.current()
+            seen.append((result.revs, run.iterations, run.share_iterations, unranked))
+            spend, verified, tf = script[result.revs]
+            stop = run.share_iterations
+            run.iterations = min(run.iterations + spend, stop) if stop is not None else run.iterations + spend
+            ok = verified and (stop is None or run.iterations < stop)
+            return SimpleNamespace(verified=ok, converged=ok, rank=(0 if ok else 3, tf), tf_days=tf,
+                                   iterations=spend, solver_status="", info={}, build_time_s=0.0,
+                                   solve_time_s=0.0, warnings=[])
+
+        monkeypatch.setattr(Hybrid, "_from_shape", from_shape)
+        problem = esail.Rendezvous("mars", depart="2029-02-01", sail=esail.ESail(1.0))
+        sol = esail.solve(problem, Hybrid(fallback=False), max_time_s=max_time_s)
+        assert seen == [(1, 0, None, True), (2, 100, 400, True), (3, 350, 400, True)]
+        assert sol.tf_days == 800.0

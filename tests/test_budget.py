@@ -219,6 +219,38 @@ def test_a_stage_share_stops_that_stage_only():
             assert not run.expired()
 
 
+def test_an_iteration_share_stops_ipopt_at_that_count_with_or_without_a_time_budget():
+    """The hybrid's rival rule counts IPOPT iterations (reproducible on any load): a share of
+    ``iterations`` stops the solve inside it when the run's count reaches them, and no other
+    stage; the count goes on across solves."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2)
+    nlp = {"x": x, "f": (1 - x[0]) ** 2 + 100 * (x[1] - x[0] ** 2) ** 2}  # Rosenbrock: ~20 iterations
+
+    def rosenbrock():
+        monitor = budget.iteration_monitor(2, 0, 0)
+        solver = ca.nlpsol("r", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                                 "ipopt.sb": "yes", "iteration_callback": monitor})
+        res = budget.call_solver(solver, monitor, {}, x0=[-1.2, 1.0])
+        return solver.stats(), res
+
+    for max_time_s in (None, 100.0):
+        with budget.solving(max_time_s=max_time_s) as run:
+            stats, _ = rosenbrock()
+            assert stats["success"] and run.iterations == stats["iter_count"] > 10
+            first = run.iterations
+            with run.share(None, "the other shapes", iterations=first + 5):
+                stats, _ = rosenbrock()
+                assert not stats["success"] and stats["return_status"] == "User_Requested_Stop"
+                assert run.iterations == first + 5 and run.expired() and not run.exhausted
+                assert budget.stopped_status("User_Requested_Stop") == (
+                    f"stopped: the other shapes used its share of the iterations ({first + 5})")
+            assert not run.expired()
+            stats, _ = rosenbrock()  # outside the share: to convergence again
+            assert stats["success"] and run.iterations == 2 * first + 5
+
+
 def test_hybrid_answers_when_its_bezier_stage_gets_no_time(mars, monkeypatch):
     """The Bezier stage only starts the direct stage: cut short, the answer still verifies."""
     from esail.methods import hybrid

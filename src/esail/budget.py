@@ -54,6 +54,8 @@ class Run:
     cut_requested: bool = False
     cut: bool = False
     watchdog: bool = False  # whether SIGINT is ours to send (set by :func:`solving`)
+    iterations: int = 0  # IPOPT iterations of every NLP solve so far (the monitors count them)
+    share_iterations: int | None = None  # the iteration count at which the current share ends
 
     def elapsed_s(self) -> float:
         return time.monotonic() - self.started
@@ -66,23 +68,33 @@ class Run:
         return self.exhausted or self.share_spent()
 
     def share_spent(self) -> bool:
-        return self.share_deadline is not None and time.monotonic() >= self.share_deadline
+        return ((self.share_deadline is not None and time.monotonic() >= self.share_deadline)
+                or (self.share_iterations is not None and self.iterations >= self.share_iterations))
 
     @contextlib.contextmanager
-    def share(self, fraction: float, name: str, from_now: bool = False):
+    def share(self, fraction: float | None, name: str, from_now: bool = False,
+              iterations: int | None = None):
         """Let the stage inside run until ``fraction`` of the whole budget is spent (no limit
-        when the solve has none; ``from_now``: for ``fraction`` of the budget from now on): a
-        stage that only prepares the next (the hybrid's Bezier shapes) must not spend what the
-        stage that answers needs. Inside another share, the outer one holds."""
-        if self.max_time_s is None or self.share_deadline is not None:
-            yield
-            return
-        self.share_deadline = (time.monotonic() if from_now else self.started) + fraction * self.max_time_s
-        self.share_name = name
+        when the solve has none or ``fraction`` is None; ``from_now``: for ``fraction`` of the
+        budget from now on), and until the solve's IPOPT iteration count (``iterations`` of
+        this Run) reaches ``iterations`` (None: no such limit): a stage that only prepares the
+        next (the hybrid's Bezier shapes) must not spend what the stage that answers needs.
+        Inside another share, the outer one holds (each limit separately)."""
+        timed = fraction is not None and self.max_time_s is not None and self.share_deadline is None
+        counted = iterations is not None and self.share_iterations is None
+        if timed:
+            self.share_deadline = (time.monotonic() if from_now else self.started) + fraction * self.max_time_s
+        if counted:
+            self.share_iterations = int(iterations)
+        if timed or counted:
+            self.share_name = name
         try:
             yield
         finally:
-            self.share_deadline = None
+            if timed:
+                self.share_deadline = None
+            if counted:
+                self.share_iterations = None
 
     def check(self) -> None:
         """Raise ``KeyboardInterrupt`` if Ctrl-C was pressed since the solve began."""
@@ -246,6 +258,8 @@ def stopped_status(status: str) -> str:
     if status == "User_Requested_Stop" and run.exhausted:
         return run.gave_up_status()
     if status == "User_Requested_Stop" and run.share_spent():
+        if run.share_iterations is not None and run.iterations >= run.share_iterations:
+            return f"stopped: {run.share_name} used its share of the iterations ({run.share_iterations})"
         return f"stopped: {run.share_name} used its share of the time budget ({run.elapsed_s():.1f} s)"
     return status
 
@@ -368,6 +382,8 @@ def _monitor_class():
             if run is None:
                 return [0]
             self._k += 1
+            if self._k > 0:  # (iteration 0 is the starting point)
+                run.iterations += 1
             if run.watchdog:  # what a cut inside the next iteration returns
                 self.last = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
             if run.stop_requested():

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import time
 from dataclasses import dataclass
 
@@ -181,26 +182,26 @@ class Hybrid:
         run.stage(f"hybrid: direct stage from the Bezier shape ({best.revs} revolutions)")
         unranked = not best.feasible  # (no shape is: see _unranked)
         cap = min(self.direct.max_iter, UNRANKED_MAX_ITER) if unranked else None
+        bezier_iterations = run.iterations  # (the Bezier stage's: the direct stages start here)
         sol = self._from_shape(problem, best, max_iter=cap, unranked=unranked)
         tighter = problem.tightened() if unranked else None
         rivals = [] if tighter is not None else _rivals(results, best, self.rival_margin)
         stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
-        verified_at = run.elapsed_s() if sol.verified else None
+        limit = _rival_iterations(run.iterations, bezier_iterations) if sol.verified else None
         for rival in rivals:
             if run.expired():
                 break
-            share = None  # (the others, once one verified, when no shape is feasible)
-            if unranked and verified_at is not None and run.max_time_s is not None:
-                share = min(OTHER_SHAPES_SHARE, RIVAL_TIME_FACTOR * verified_at / run.max_time_s)
-                if run.elapsed_s() >= share * run.max_time_s:
-                    break
+            bounded = unranked and limit is not None  # (the others, once one verified, when no shape is feasible)
+            if bounded and (run.iterations >= limit or (run.max_time_s is not None and
+                                                         run.elapsed_s() >= OTHER_SHAPES_SHARE * run.max_time_s)):
+                break
             run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
-            with run.share(share, "the other shapes") if share is not None else contextlib.nullcontext():
+            with run.share(OTHER_SHAPES_SHARE, "the other shapes", iterations=limit) if bounded else contextlib.nullcontext():
                 other = self._from_shape(problem, rival, max_iter=cap, unranked=unranked)
             if _better(other, sol):
                 sol = other
-            if verified_at is None and sol.verified:
-                verified_at = run.elapsed_s()
+            if limit is None and sol.verified:
+                limit = _rival_iterations(run.iterations, bezier_iterations)
         if tighter is not None and not run.expired():
             other, stage["tighter"] = self._relaxed(problem, tighter)
             if other is not None and _better(other, sol):
@@ -388,16 +389,36 @@ def _best_per_count(shapes, key) -> list:
 
 
 OTHER_SHAPES_SHARE = 0.5
-"""The share of the budget the other shapes' stages may use up to (see ``RIVAL_TIME_FACTOR``)."""
+"""The share of the budget the other shapes' stages may use up to (see ``RIVAL_ITERATIONS_FACTOR``)."""
 
-RIVAL_TIME_FACTOR = 3.0
-"""With no feasible shape, once one direct stage has verified (``t`` s into the solve), the
-other shapes' stages may run only until ``RIVAL_TIME_FACTOR * t`` s, and at most until
-``OTHER_SHAPES_SHARE`` of the budget is spent (the direct method's rule for its other guesses,
-``direct.OTHER_GUESSES_SHARE``, is the second). Earth -> Mercury 2029-02-01 (E-sail 1
-mm/s^2): the first verified at 13 s (683.09 d), the best at 27 s (613.03 d); with the half
-budget alone the grid's cases that verified at once waited for the others until 55 s (Earth ->
-Mercury 2030-01-01 always on: 7.8 s -> 56.0 s, the same 608.31 d)."""
+RIVAL_ITERATIONS_FACTOR = 3.0
+"""With no feasible shape, once a direct stage has verified after ``n`` IPOPT iterations of
+direct stages (its refinement included), the other shapes' stages may run only
+max(``RIVAL_MIN_ITERATIONS``, ``RIVAL_ITERATIONS_FACTOR * n``) iterations more, and at most
+until ``OTHER_SHAPES_SHARE`` of the time budget is spent (the direct method's rule for its
+other guesses, ``direct.OTHER_GUESSES_SHARE``, is the second). Iterations, not seconds, so that
+the answer does not depend on the machine's load: under the rule it replaces (until 3 times the
+wall time of the first verification) two grid runs of the same code gave Earth -> Icarus
+2031-01-01 (photon 1 mm/s^2, always on) 452.09 and 828.18 d, and three gave Earth -> Phaethon
+2030-01-01 (photon 2, always on) 430.79, 406.52 and 399.98 d. Measured on the grid
+(2026-12-22, 50 cases with no feasible shape and a rival stage after a verification,
+iterations logged): in 11 a rival found a shorter flight, 10 of them ending 0.14 to 1.53
+times ``n`` after the first verification (Phaethon 2030 photon 2 on: 144 after 94, 771.8 ->
+400.0 d; Icarus 2028-01-01 photon 1: 336 after 237, 1489.1 -> 687.4 d) and one 5.1 times
+(Icarus 2029-01-01 photon 2: 199 after 39, which the floor keeps); the rule cuts the
+600-iteration failures that followed a quick verification (Earth -> Apollo 2033-01-01 photon
+1: 611 after 109; Dionysus -> Earth 2033-01-01: 601 after 76)."""
+
+RIVAL_MIN_ITERATIONS = 300
+"""The floor of the other shapes' iterations (see ``RIVAL_ITERATIONS_FACTOR``)."""
+
+
+def _rival_iterations(now: int, bezier: int) -> int:
+    """The iteration count at which the other shapes' stages stop (``RIVAL_ITERATIONS_FACTOR``):
+    ``now`` the solve's count at the first verification, ``bezier`` the count when the direct
+    stages began."""
+    return now + max(RIVAL_MIN_ITERATIONS, int(math.ceil(RIVAL_ITERATIONS_FACTOR * (now - bezier))))
+
 
 UNRANKED_MAX_ITER = 600
 """The direct stage's iteration cap when no shape is feasible (its first solve; a refinement
