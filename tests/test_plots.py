@@ -150,6 +150,106 @@ def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path
         assert Path(forked[name]).read_bytes() == Path(serial[name]).read_bytes(), name
     pids = drawn_by.read_text().split()
     assert len(pids) == len(figures.SOLUTION_FIGURES) and str(os.getpid()) not in pids
+    assert len(set(pids)) == render.RENDER_WORKERS  # the renderer and its forked copy
+
+
+def test_the_renderer_is_the_verification_helper_when_one_runs(dense, tmp_path, monkeypatch):
+    # esail transfer forks the verification's helper first; the renderer is then that helper
+    # (one process importing beside the solve, not two) and draws with a forked copy of itself.
+    import os
+
+    from esail import verify
+    from esail.plots import render
+
+    drawn_by = tmp_path / "pids"
+    own_save = figures.save_png
+
+    def save_png(fig, path, dpi=150):
+        with open(drawn_by, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+        return own_save(fig, path, dpi=dpi)
+
+    monkeypatch.setattr(figures, "save_png", save_png)  # before the fork: the helper inherits it
+    if not verify.start_worker(force=True):
+        pytest.skip("no fork or a single CPU: figures render serially")
+    try:
+        assert render.start(force=True) and render.executor() is verify._WORKER["executor"]
+        forked = figures.save_figures(dense, tmp_path / "forked", dpi=40)
+        assert sorted(Path(p).name for p in forked.values()) == sorted(f"{n}.png" for n in figures.SOLUTION_FIGURES)
+    finally:
+        render.stop()
+    assert render.executor() is None and verify._WORKER["executor"] is None
+    pids = drawn_by.read_text().split()
+    assert len(pids) == len(figures.SOLUTION_FIGURES) and str(os.getpid()) not in pids
+    assert len(set(pids)) == render.RENDER_WORKERS
+
+
+def _square_or_fail(x):
+    if x == 3:
+        raise ValueError("item 3 refused")
+    return x * x
+
+
+def test_the_renderers_return_results_in_order_and_raise_a_copy_s_error():
+    from esail.plots import render
+
+    if not render.start(force=True):
+        pytest.skip("no fork or a single CPU: figures render serially")
+    try:
+        assert render.run(_square_or_fail, [0, 1, 2, 4, 5]) == [0, 1, 4, 16, 25]
+        # item 3 is the copy's (odd places go to the copy): its error is raised here
+        with pytest.raises(ValueError, match="item 3 refused"):
+            render.run(_square_or_fail, [0, 3, 1])
+        assert render.run(_square_or_fail, [7]) == [49]  # the renderer still serves
+    finally:
+        render.stop()
+
+
+def _note_pid_and_sleep(path):
+    import os
+    import time
+
+    with open(path, "a") as fh:
+        fh.write(f"{os.getpid()}\n")
+    time.sleep(60)
+
+
+def test_killing_the_renderer_ends_its_copies_too(tmp_path):
+    # Ctrl-C in `esail transfer` ends the helpers with stop(kill=True): no forked copy may
+    # go on drawing (or hold the terminal) after the command has exited.
+    import os
+    import time
+
+    from esail.plots import render
+
+    if not render.start(force=True):
+        pytest.skip("no fork or a single CPU: figures render serially")
+    note = tmp_path / "pids"
+    try:
+        render.executor().submit(render._split, _note_pid_and_sleep, [str(note)] * 2, 2)
+        deadline = time.monotonic() + 20
+        while (not note.exists() or len(note.read_text().split()) < 2) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        pids = [int(p) for p in note.read_text().split()]
+        assert len(set(pids)) == 2
+    finally:
+        render.stop(kill=True)
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        try:
+            with open(f"/proc/{pid}/stat") as fh:  # a zombie (exited, not yet reaped) is gone too
+                return fh.read().split(") ")[-1][0] != "Z"
+        except FileNotFoundError:
+            return False
+
+    deadline = time.monotonic() + 5
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(alive(p) for p in pids)
 
 
 def test_transfer_is_coloured_by_throttle_and_shows_the_guess(dense, tmp_path):

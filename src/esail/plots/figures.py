@@ -13,6 +13,7 @@ the local RTN frame.
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -501,10 +502,10 @@ def solution_figures(source) -> dict:
     return {name: globals()[name](d) for name in SOLUTION_FIGURES}
 
 
-def _render_one(data, name: str, path: str, dpi: int) -> str:
-    """In a worker of :mod:`esail.plots.render`: draw solution figure ``name`` from ``data``
-    (PlotData) into ``path``."""
-    return save_png(globals()[name](data), path, dpi=dpi)
+def _render_one(data, name: str, out_dir: str, dpi: int) -> str:
+    """In a renderer of :mod:`esail.plots.render`: draw solution figure ``name`` from ``data``
+    (PlotData) into ``out_dir/<name>.png``."""
+    return save_png(globals()[name](data), Path(out_dir) / f"{name}.png", dpi=dpi)
 
 
 def save_figures(source, out_dir, dpi: int = 150) -> dict:
@@ -514,16 +515,10 @@ def save_figures(source, out_dir, dpi: int = 150) -> dict:
     d = _data(source)
     from . import render
 
-    pool = render.executor()
-    if pool is not None:  # workers forked before the solve (esail.plots.render.start)
-        from concurrent.futures.process import BrokenProcessPool
-
-        try:
-            jobs = {name: pool.submit(_render_one, d, name, str(out / f"{name}.png"), dpi)
-                    for name in SOLUTION_FIGURES}
-            return {name: job.result() for name, job in jobs.items()}
-        except BrokenProcessPool:  # a worker died (killed, out of memory): draw them here
-            render.stop()
+    # Drawn by the renderers forked before the solve (esail.plots.render.start), if any.
+    drawn = render.run(functools.partial(_render_one, d, out_dir=str(out), dpi=dpi), list(SOLUTION_FIGURES))
+    if drawn is not None:
+        return dict(zip(SOLUTION_FIGURES, drawn))
     paths = {}
     for name in SOLUTION_FIGURES:
         fig = globals()[name](d)
