@@ -121,14 +121,11 @@ def test_each_solution_figure_is_a_drawn_png(dense, name, tmp_path):
     assert_not_blank(img)
 
 
-def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path, monkeypatch):
-    # esail.plots.render: the command forks the renderers before its solve; the PNGs they
-    # write must be the serial ones, and drawn in the workers, not here.
+def _log_drawing_pids(monkeypatch, tmp_path):
+    """Make every PNG written append its process id to a file (returned); set before the
+    helpers fork, so that they inherit it."""
     import os
 
-    from esail.plots import render
-
-    serial = figures.save_figures(dense, tmp_path / "serial", dpi=40)
     drawn_by = tmp_path / "pids"
     own_save = figures.save_png
 
@@ -137,7 +134,19 @@ def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path
             fh.write(f"{os.getpid()}\n")
         return own_save(fig, path, dpi=dpi)
 
-    monkeypatch.setattr(figures, "save_png", save_png)  # before the fork: the workers inherit it
+    monkeypatch.setattr(figures, "save_png", save_png)
+    return drawn_by
+
+
+def test_forked_renderers_write_the_serial_figures_byte_for_byte(dense, tmp_path, monkeypatch):
+    # esail.plots.render: the command forks the renderers before its solve; the PNGs they
+    # write must be the serial ones, and drawn in the workers, not here.
+    import os
+
+    from esail.plots import render
+
+    serial = figures.save_figures(dense, tmp_path / "serial", dpi=40)
+    drawn_by = _log_drawing_pids(monkeypatch, tmp_path)
     if not render.start(force=True):
         pytest.skip("no fork or a single CPU: figures render serially")
     try:
@@ -161,15 +170,7 @@ def test_the_renderer_is_the_verification_helper_when_one_runs(dense, tmp_path, 
     from esail import verify
     from esail.plots import render
 
-    drawn_by = tmp_path / "pids"
-    own_save = figures.save_png
-
-    def save_png(fig, path, dpi=150):
-        with open(drawn_by, "a") as fh:
-            fh.write(f"{os.getpid()}\n")
-        return own_save(fig, path, dpi=dpi)
-
-    monkeypatch.setattr(figures, "save_png", save_png)  # before the fork: the helper inherits it
+    drawn_by = _log_drawing_pids(monkeypatch, tmp_path)
     if not verify.start_worker(force=True):
         pytest.skip("no fork or a single CPU: figures render serially")
     try:
