@@ -215,10 +215,59 @@ def _note_pid_and_sleep(path):
     time.sleep(60)
 
 
+def _fail_once_the_copy_runs_or_sleep(item):
+    import os
+    import time
+
+    kind, path = item
+    if kind == "sleep":
+        _note_pid_and_sleep(path)
+    deadline = time.monotonic() + 20
+    while not os.path.exists(path) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    raise ValueError("the renderer's own figure failed")
+
+
+def test_a_failing_figure_in_the_renderer_ends_its_copy(tmp_path):
+    # The renderer's own figure raises while its copy still draws: the copy's work is moot
+    # and it must not outlive the call (it would write into a staging directory being removed).
+    import time
+
+    from esail.plots import render
+
+    if not render.start(force=True):
+        pytest.skip("no fork or a single CPU: figures render serially")
+    note = tmp_path / "pids"
+    try:
+        with pytest.raises(ValueError, match="own figure failed"):
+            render.run(_fail_once_the_copy_runs_or_sleep, [("fail", str(note)), ("sleep", str(note))])
+        pid = int(note.read_text().split()[0])
+        deadline = time.monotonic() + 5
+        while _alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(pid)
+        assert render.run(_square_or_fail, [2]) == [4]  # the renderer still serves
+    finally:
+        render.stop()
+
+
+def _alive(pid):
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        with open(f"/proc/{pid}/stat") as fh:  # a zombie (exited, not yet reaped) is gone too
+            return fh.read().split(") ")[-1][0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
 def test_killing_the_renderer_ends_its_copies_too(tmp_path):
     # Ctrl-C in `esail transfer` ends the helpers with stop(kill=True): no forked copy may
     # go on drawing (or hold the terminal) after the command has exited.
-    import os
     import time
 
     from esail.plots import render
@@ -236,21 +285,10 @@ def test_killing_the_renderer_ends_its_copies_too(tmp_path):
     finally:
         render.stop(kill=True)
 
-    def alive(pid):
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return False
-        try:
-            with open(f"/proc/{pid}/stat") as fh:  # a zombie (exited, not yet reaped) is gone too
-                return fh.read().split(") ")[-1][0] != "Z"
-        except FileNotFoundError:
-            return False
-
     deadline = time.monotonic() + 5
-    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not any(alive(p) for p in pids)
+    assert not any(_alive(p) for p in pids)
 
 
 def test_transfer_is_coloured_by_throttle_and_shows_the_guess(dense, tmp_path):

@@ -95,14 +95,17 @@ def _split(fn, items: list, parts: int) -> list:
     import signal
 
     groups = [items[i::parts] for i in range(max(1, parts))]
-    children = []
+    pending = {}  # the copies not reaped yet: pid -> the read end of their pipe
 
-    def end_all(signum, frame):
-        for pid, _ in children:
+    def kill_pending():
+        for pid in pending:
             try:
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+
+    def end_all(signum, frame):
+        kill_pending()
         os._exit(128 + signum)
 
     previous = signal.signal(signal.SIGTERM, end_all)
@@ -127,10 +130,10 @@ def _split(fn, items: list, parts: int) -> list:
                     fh.write(data)
                 os._exit(0)
             os.close(write)
-            children.append((pid, read))
+            pending[pid] = read
         results = {0: [fn(item) for item in groups[0]]}
-        for k, (pid, read) in enumerate(children, 1):
-            with os.fdopen(read, "rb") as fh:
+        for k, pid in enumerate(list(pending), 1):
+            with os.fdopen(pending.pop(pid), "rb") as fh:
                 data = fh.read()
             os.waitpid(pid, 0)
             if not data:
@@ -140,9 +143,12 @@ def _split(fn, items: list, parts: int) -> list:
                 raise value
             results[k] = value
     finally:
-        for pid, _ in children:  # (reaped above unless this process raised first)
+        # This process raised first (its own figure failed): the copies' work is moot.
+        kill_pending()
+        for pid, read in pending.items():
+            os.close(read)
             try:
-                os.waitpid(pid, os.WNOHANG)
+                os.waitpid(pid, 0)
             except ChildProcessError:
                 pass
         signal.signal(signal.SIGTERM, previous)
