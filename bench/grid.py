@@ -3,7 +3,10 @@
 Every case runs as a user runs it: a fresh ``esail transfer ... --json --no-plots`` process
 with the default method (the hybrid) and the default time budget, so wall times include
 imports and a hung or crashing case cannot take the benchmark with it. Results land in a
-SQLite file as each case finishes (re-running resumes; ``--fresh`` starts over).
+SQLite file as each case finishes (re-running resumes; ``--fresh`` starts over); each row
+keeps, in ``stages`` (JSON), the load when the case started, its IPOPT iterations and the
+hybrid's Bezier stage (wall time, iterations, candidates): what to compare when two runs of
+the same code disagree.
 
 The grid:
 
@@ -266,24 +269,38 @@ def run_case(case: dict, max_time: float, workdir: str, via: str = "cli") -> dic
     if via == "api" and "api" in case:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--run-api", json.dumps(case["api"]),
                "--max-time", f"{max_time:g}"]
+    load = round(os.getloadavg()[0], 2)
     t0 = time.perf_counter()
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=max_time + 60,
                               env={**os.environ, "PYTHONUNBUFFERED": "1"})
         wall = time.perf_counter() - t0
         cls, message = classify(proc.returncode, proc.stdout, proc.stderr)
-        tf = None
+        tf, stages = None, None
         try:
-            tf = json.loads(proc.stdout).get("tf_days")
+            out = json.loads(proc.stdout)
+            tf, stages = out.get("tf_days"), _stages(out)
         except (json.JSONDecodeError, AttributeError):
             pass
     except subprocess.TimeoutExpired:
-        wall, cls, message, tf = time.perf_counter() - t0, "timeout", f"killed after {max_time + 60:g} s", None
+        wall, cls, message, tf, stages = (time.perf_counter() - t0, "timeout",
+                                          f"killed after {max_time + 60:g} s", None, None)
     expect = case["expect"]
     correct = (cls == "verified" and expect in ("solve", "either")) or (cls == "refused" and expect in ("refuse", "either"))
     return {"name": case["name"], "class": cls, "message": message[:300], "wall_s": wall,
             "tf_days": tf, "expect": expect, "correct": int(correct),
-            "command": " ".join(cmd[2:]) if cmd[:2] == ESAIL else "api " + " ".join(cmd[3:])}
+            "command": " ".join(cmd[2:]) if cmd[:2] == ESAIL else "api " + " ".join(cmd[3:]),
+            "stages": json.dumps({**(stages or {}), "load": load})}
+
+
+def _stages(out: dict) -> dict:
+    """What a case's answer says about where its time went: the solve's IPOPT iterations and the
+    hybrid's Bezier stage (wall time, iterations, candidates), for finding what the load moves."""
+    info = out.get("info") or {}
+    bez = info.get("bezier") or {}
+    return {"iterations": out.get("iterations"), "wall_time_s": info.get("wall_time_s"),
+            "bezier_wall_s": bez.get("wall_time_s"), "bezier_iterations": bez.get("iterations"),
+            "bezier_candidates": len(bez.get("candidates") or []) or None}
 
 
 def open_store(path: Path, fresh: bool) -> sqlite3.Connection:
@@ -292,7 +309,9 @@ def open_store(path: Path, fresh: bool) -> sqlite3.Connection:
         path.unlink()
     db = sqlite3.connect(path, check_same_thread=False)
     db.execute("CREATE TABLE IF NOT EXISTS results (name TEXT PRIMARY KEY, class TEXT, message TEXT, "
-               "wall_s REAL, tf_days REAL, expect TEXT, correct INTEGER, command TEXT)")
+               "wall_s REAL, tf_days REAL, expect TEXT, correct INTEGER, command TEXT, stages TEXT)")
+    if "stages" not in {row[1] for row in db.execute("PRAGMA table_info(results)")}:
+        db.execute("ALTER TABLE results ADD COLUMN stages TEXT")  # (a store from before the column)
     return db
 
 
@@ -385,9 +404,9 @@ def main() -> None:
             futures = [pool.submit(run_case, c, args.max_time, workdir, args.via) for c in todo]
             for n, fut in enumerate(as_completed(futures), 1):
                 r = fut.result()
-                db.execute("INSERT OR REPLACE INTO results VALUES (?,?,?,?,?,?,?,?)",
+                db.execute("INSERT OR REPLACE INTO results VALUES (?,?,?,?,?,?,?,?,?)",
                            tuple(r[k] for k in ("name", "class", "message", "wall_s", "tf_days", "expect",
-                                                "correct", "command")))
+                                                "correct", "command", "stages")))
                 db.commit()
                 elapsed = time.perf_counter() - t0
                 eta = elapsed / n * (len(todo) - n)
