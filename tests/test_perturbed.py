@@ -17,6 +17,8 @@ from esail.ephemeris.perturbed import (
     CHUNK_DAYS,
     GM_KM3_S2,
     PerturbedEphemeris,
+    _PlanetTrack,
+    _right_hand_side,
     perturbed,
     perturbing_acceleration,
     planet_states,
@@ -85,6 +87,36 @@ def test_velocity_is_the_derivative_of_position(didymos):
     _, v = didymos.state(et)
     v_diff = (r_plus - r_minus) / (2 * h) * TU_S
     assert np.max(np.linalg.norm(v_diff - v, axis=1)) < 0.1 * ONE_MM_S_VU
+
+
+@pytest.mark.parametrize("relativity", [True, False])
+def test_the_float_right_hand_side_is_the_numpy_formulas(didymos, relativity):
+    """The integrator's right-hand side (written on Python floats for speed) against the
+    module's NumPy formulas, the planets from the same spline track, on states spread over
+    an orbit (including epochs on the track's knots): equal to rounding."""
+    lo, hi = didymos.epoch_et, didymos.epoch_et + 3.0 * YEAR_S
+    track = _PlanetTrack(didymos.kernel, didymos.epoch_et, lo, hi, didymos.span, 1.0)
+    rhs = _right_hand_side(track, didymos.mu, relativity)
+    et = np.concatenate([np.linspace(lo, hi, 37), lo + np.arange(1, 6) * DAY_S])
+    r, v = didymos.two_body.state(et)
+    for k in range(len(et)):
+        t = (et[k] - didymos.epoch_et) / TU_S
+        planets = track(t)
+        spline = np.asarray(_scipy_hermite(track, t)).reshape(9, 3)
+        np.testing.assert_allclose(planets, spline, rtol=0, atol=1e-14)
+        acc = -r[k] / np.linalg.norm(r[k]) ** 3 + perturbing_acceleration(r[k], planets, didymos.mu)
+        if relativity:
+            acc = acc + relativistic_acceleration(r[k], v[k])
+        got = rhs(t, np.concatenate([r[k], v[k]]))
+        np.testing.assert_array_equal(got[:3], v[k])
+        np.testing.assert_allclose(got[3:], acc, rtol=1e-13, atol=0)
+
+
+def _scipy_hermite(track, t):
+    """The track's positions through SciPy's own piecewise-polynomial evaluation."""
+    from scipy.interpolate import PPoly
+
+    return PPoly(np.stack([track.c3, track.c2, track.c1, track.c0]), track.knots)(t)
 
 
 def test_two_body_energy_changes_by_the_work_of_the_planets(didymos):

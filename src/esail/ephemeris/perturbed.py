@@ -24,8 +24,10 @@ Numerics. SciPy's DOP853 (8th-order Dormand-Prince, dense output) at rtol 1e-12.
 positions come from the DE kernel through jplephem, sampled once per integrated stretch on a
 uniform grid of ``GRID_DAYS`` (one vectorised jplephem call per body, positions *and*
 velocities) and interpolated inside the right-hand side by a cubic Hermite spline
-(``scipy.interpolate.CubicHermiteSpline``): calling jplephem per right-hand-side evaluation
-would cost ~10x more. The interpolation error is measured by ``interpolation_error`` and in
+(``scipy.interpolate.CubicHermiteSpline``'s coefficients, one interval evaluated by Horner's
+rule): calling jplephem per right-hand-side evaluation would cost ~10x more. The right-hand
+side itself is written on Python floats (``_right_hand_side``), about 4x faster than the same
+sums on NumPy arrays of 3 and 9. The interpolation error is measured by ``interpolation_error`` and in
 ``bench/perturbed.py``: it is negligible against the perturbation (docs/ephemerides.md).
 
 Why not REBOUND: it is not a dependency (nor to become one for this), and it would either
@@ -167,7 +169,9 @@ def perturbing_acceleration(r: np.ndarray, planets: np.ndarray, mu: np.ndarray) 
 
 class _PlanetTrack:
     """Heliocentric barycentre positions on ``[et_lo, et_hi]``, a function of t (TU from the
-    body's epoch): a cubic Hermite spline through kernel samples every ``grid_days``."""
+    body's epoch): a cubic Hermite spline through kernel samples every ``grid_days``, kept as
+    its per-interval cubic coefficients (SciPy's ``CubicHermiteSpline`` builds them) so that
+    the right-hand side evaluates one interval by Horner's rule instead of a ``PPoly`` call."""
 
     def __init__(self, kernel, epoch_et: float, et_lo: float, et_hi: float, span, grid_days):
         from scipy.interpolate import CubicHermiteSpline
@@ -179,10 +183,64 @@ class _PlanetTrack:
         et = np.linspace(lo, hi, n + 1)
         r, v = planet_states(kernel, et)
         t = (et - epoch_et) / TU_S
-        self.spline = CubicHermiteSpline(t, r.reshape(len(t), -1), v.reshape(len(t), -1))
+        spline = CubicHermiteSpline(t, r.reshape(len(t), -1), v.reshape(len(t), -1))
+        self.knots = spline.x
+        self.step = (self.knots[-1] - self.knots[0]) / (len(self.knots) - 1)
+        # c[k][i]: the coefficient of (t - knots[i])**(3 - k) on interval i, shape (n, 27)
+        self.c3, self.c2, self.c1, self.c0 = (np.ascontiguousarray(spline.c[k]) for k in range(4))
+
+    def flat(self, t: float) -> list[float]:
+        """The 27 coordinates (x, y, z of barycentres 1..9, AU) at ``t`` as floats."""
+        knots = self.knots
+        last = len(knots) - 2
+        i = min(max(int((t - knots[0]) / self.step), 0), last)
+        if t < knots[i] and i > 0:  # (the uniform grid's index, corrected for rounding)
+            i -= 1
+        elif t >= knots[i + 1] and i < last:
+            i += 1
+        s = t - knots[i]
+        return (((self.c3[i] * s + self.c2[i]) * s + self.c1[i]) * s + self.c0[i]).tolist()
 
     def __call__(self, t: float) -> np.ndarray:
-        return self.spline(t).reshape(len(BARYCENTRES), 3)
+        return np.array(self.flat(t)).reshape(len(BARYCENTRES), 3)
+
+
+def _right_hand_side(track: _PlanetTrack, mu: np.ndarray, relativity: bool):
+    """``f(t, y)`` of the equations of motion (module docstring): the same sums as
+    ``perturbing_acceleration`` and ``relativistic_acceleration``, written on Python floats. On
+    arrays of 3 and 9 NumPy's per-call overhead dominates: this evaluates in ~50 us against
+    ~190 us, and the right-hand side was half of an integration's time (Earth -> Didymos 2032,
+    photon sail: 15 000 evaluations, 4.5 s of a 17 s solve)."""
+    mus = [float(m) for m in mu]
+    gr = 1.0 / C_VU**2 if relativity else 0.0
+    sqrt, flat, count = math.sqrt, track.flat, range(len(mus))
+
+    def rhs(t, y):
+        x, y_, z, vx, vy, vz = y.tolist()
+        p = flat(t)
+        rr = x * x + y_ * y_ + z * z
+        rn = sqrt(rr)
+        k = -1.0 / (rr * rn)
+        ax, ay, az = k * x, k * y_, k * z
+        for j in count:
+            px, py, pz = p[3 * j], p[3 * j + 1], p[3 * j + 2]
+            dx, dy, dz = px - x, py - y_, pz - z
+            d2 = dx * dx + dy * dy + dz * dz
+            p2 = px * px + py * py + pz * pz
+            direct, indirect = mus[j] / (d2 * sqrt(d2)), mus[j] / (p2 * sqrt(p2))
+            ax += direct * dx - indirect * px
+            ay += direct * dy - indirect * py
+            az += direct * dz - indirect * pz
+        if gr:
+            g = gr / (rr * rn)
+            f = 4.0 / rn - (vx * vx + vy * vy + vz * vz)
+            rv4 = 4.0 * (x * vx + y_ * vy + z * vz)
+            ax += g * (f * x + rv4 * vx)
+            ay += g * (f * y_ + rv4 * vy)
+            az += g * (f * z + rv4 * vz)
+        return np.array((vx, vy, vz, ax, ay, az))
+
+    return rhs
 
 
 @dataclass(frozen=True, eq=False)
@@ -291,15 +349,7 @@ class PerturbedEphemeris(ElementsBody):
         track = _PlanetTrack(
             self.kernel, self.epoch_et, min(et0, et1), max(et0, et1), self.span, self.grid_days
         )
-        mu, relativity = self.mu, self.relativity
-
-        def rhs(t, y):
-            r, v = y[:3], y[3:]
-            acc = -r / float(r @ r) ** 1.5 + perturbing_acceleration(r, track(t), mu)
-            if relativity:
-                acc = acc + relativistic_acceleration(r, v)
-            return np.concatenate([v, acc])
-
+        rhs = _right_hand_side(track, self.mu, self.relativity)
         result = solve_ivp(
             rhs, (t0, t1), y0, method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True
         )

@@ -11,6 +11,7 @@ point sunward. ``throttle="free"`` allows kappa in [0, 1] (a furlable sail).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -72,8 +73,8 @@ class PhotonSail(SailModel):
             return (cx - x) ** 2 + (cy - y) ** 2
 
         # The curve is not convex in general: seed the 1-D search from a dense sample.
-        grid = np.linspace(0.0, self.alpha_max, 721)
-        k = int(np.argmin([dist2(p) for p in grid]))
+        grid, gx, gy = _curve_sample(self.alpha_max)
+        k = int(np.argmin((gx - x) ** 2 + (gy - y) ** 2))
         lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
         best = minimize_scalar(dist2, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
         cands = [self._curve(float(best.x))]
@@ -105,3 +106,13 @@ class PhotonSail(SailModel):
             "cone_half_angle_deg": math.degrees(self.alpha_max),
             "pitch_at_cone_edge_deg": math.degrees(self.alpha_max),
         }
+
+
+@functools.lru_cache(maxsize=16)
+def _curve_sample(alpha_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The boundary curve (cos^3 phi, cos^2 phi sin phi) at 721 cone angles from 0 to
+    ``alpha_max``: the projection's seed, computed once per cone limit (as a list of 721
+    scalar evaluations per projection it was 3.1 s of an Earth -> Didymos photon solve's 17)."""
+    phi = np.linspace(0.0, alpha_max, 721)
+    c = np.cos(phi)
+    return phi, c**3, c * c * np.sin(phi)
