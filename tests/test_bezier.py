@@ -12,7 +12,7 @@ from esail.methods import guess
 from esail.methods.bezier import (Bezier, BezierShape, _build, _required_function, _worst_points,
                                   bernstein, bernstein_derivative, boundary_points, fit_control_points)
 from esail.problem import Rendezvous
-from esail.sail import ESail
+from esail.sail import ESail, PhotonSail
 from esail.units import TU_DAYS
 
 from conftest import assert_structured_derivatives_match, ONE_KM_AU, ONE_MM_S_VU
@@ -153,6 +153,20 @@ def test_structured_derivatives_equal_casadis_own():
     ref = [3.0, 8.7, 0.5]
     lam = rng.normal(size=g.numel())
     assert_structured_derivatives_match(nlp, w0, ref, lam)
+
+
+@pytest.mark.parametrize("kw", [{}, {"arrive": "orbit"}, {"arrive": "flyby"}, {"vinf_depart_km_s": 2.0},
+                                {"r_min_au": 0.9}], ids=["rendezvous", "orbit", "flyby", "vinf", "r_min"])
+def test_structured_derivatives_with_witness_controls_equal_casadis_own(kw):
+    """The photon sail's NLP (a witness control per check point) assembles its derivatives
+    like the E-sail's, the witnesses entering through the identity: CasADi's own agree."""
+    problem = Rendezvous("mars", depart="2029-02-01", sail=PhotonSail(1.0), **kw)
+    nlp = _build(problem, 7, 15)
+    assert nlp["witness"] and "hess_lag" in nlp["options"]
+    x, g = nlp["nlp"]["x"], nlp["nlp"]["g"]
+    rng = np.random.default_rng(3)
+    w0 = np.concatenate([[8.7], 1.0 + 0.3 * rng.normal(size=x.numel() - 1)])
+    assert_structured_derivatives_match(nlp, w0, [3.0, 8.7, 0.5], rng.normal(size=g.numel()))
 
 
 @given(st.lists(st.floats(-2.0, 2.0), min_size=9, max_size=9), st.floats(0.4, 3.0), st.floats(2.0, 30.0),

@@ -125,3 +125,35 @@ def test_one_definition_serves_numpy_and_casadi():
     f = ca.Function("a", [k, d], [ESAIL.accel_rtn(k, d, 2.0)])
     dn = ESAIL.d_from_angles(0.7, 0.3)
     np.testing.assert_allclose(np.asarray(f(0.6, dn)).ravel(), ESAIL.accel_rtn(0.6, dn, 2.0), rtol=1e-15)
+
+
+@pytest.mark.parametrize("sail", [PhotonSail(1.0), PhotonSail(1.0, throttle="on"), PhotonSail(1.0, alpha_max_deg=50.0)],
+                         ids=["free", "on", "cone-50"])
+def test_photon_projection_is_as_near_as_a_bounded_brent_search(sail):
+    """The photon sail's projection onto its boundary curve (a safeguarded Newton search
+    between the neighbours of the nearest of 721 samples) is never farther than SciPy's
+    bounded Brent search over the same bracket (what it replaced), at points all around
+    the set."""
+    from scipy.optimize import minimize_scalar
+
+    def reference(x, y):
+        def dist2(phi):
+            cx, cy = sail._curve(phi)
+            return (cx - x) ** 2 + (cy - y) ** 2
+
+        grid = np.linspace(0.0, sail.alpha_max, 721)
+        k = int(np.argmin([dist2(p) for p in grid]))
+        lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+        best = minimize_scalar(dist2, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+        return min(dist2(float(best.x)), dist2(lo), dist2(hi)) ** 0.5
+
+    rng = np.random.default_rng(7)
+    for x, y in rng.uniform(-0.5, 1.5, size=(400, 2)):
+        px, py = sail._project_unit(x, y)
+        got = math.hypot(px - x, py - y)
+        ref = reference(x, y)
+        if sail.throttle == "free":  # the segment along the cone edge is attainable too
+            ex, ey = sail._curve(sail.alpha_max)
+            s = min(max((x * ex + y * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            ref = min(ref, math.hypot(s * ex - x, s * ey - y))
+        assert got <= ref + 1e-12, (x, y, got, ref)

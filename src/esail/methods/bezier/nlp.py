@@ -118,6 +118,13 @@ def _local(sail, path: bool = False) -> dict:
         if path:
             cons = [*cons, (ys[0] ** 2 + ys[2] ** 2, 0.0, math.inf)]
         exprs = [(a_s - sail.accel_rtn(us[0], us[1:4], r_s)) / sail.ac] + [e for e, _, _ in cons]
+        # The point's derivatives in (y, tf, u), assembled by _build like the witness-free ones.
+        ytu = ca.vertcat(ys, ts, us)
+        c_loc = ca.vertcat(*exprs)
+        lam = ca.SX.sym("lam", c_loc.numel())
+        hess, grad = ca.hessian(ca.dot(lam, c_loc), ytu)
+        out["jac"] = ca.Function("loc_jac", [ys, ts, us], [ca.jacobian(c_loc, ytu)])
+        out["hess"] = ca.Function("loc_hess", [ys, ts, us, lam], [hess, grad])
         k_lo, k_hi = sail.kappa_bounds
         out["u_lo"] = np.array([k_lo, sail.d_lower_bound_radial(), -1.0, -1.0])
         out["u_hi"] = np.array([k_hi, 1.0, 1.0, 1.0])
@@ -232,8 +239,6 @@ def _build(problem, n: int, tau) -> dict:
            "lbg": lbg, "ubg": ubg, "witness": loc["witness"], "points": points,
            "required": _required_function(sail), "tau": tau, "options": {}, "nc": loc["nc"],
            "layout": lay, "boundary_rows": len(lo_b)}
-    if loc["witness"]:
-        return out
     # Derivatives assembled from their structure: with the per-point 10 x 10 derivatives
     # stacked block-diagonally,
     #   dg/dz = blockdiag(J_k) A,    d2L/dz2 = A^T blockdiag(H_k) A,
@@ -244,7 +249,16 @@ def _build(problem, n: int, tau) -> dict:
     # assembly in the RTN frame 4.2 ms, this form in the velocity-free frame 1.9 ms.
     # The boundaries' few rows (a v-infinity bound, an epoch range) take CasADi's own
     # derivatives, and an orbit's shift delta enters like tf (T's last column, its curvature).
-    nc = loc["nc"]
+    # With witness controls (the photon sail) each point's inputs are (y, tf, u), 10 + nu
+    # wide: A and T grow by the identity on the witnesses, and the Hessian stays sparse.
+    nc, nu = loc["nc"], loc["nu"]
+    width = 10 + nu
+    if nu:
+        k_u, j_u = np.meshgrid(np.arange(m), np.arange(nu), indexing="ij")
+        rows_in = np.concatenate([rows + nu * (rows // 10), (width * k_u + 10 + j_u).ravel()])
+        cols_in = np.concatenate([cols, (n_z + nu * k_u + j_u).ravel()])
+        vals_in = np.concatenate([vals.ravel(), np.ones(m), np.ones(nu * m)])
+        A = ca.DM.triplet(rows_in.tolist(), cols_in.tolist(), ca.DM(vals_in), width * m, n_z + nu * m)
     At = A.T
     dP = ca.jacobian(ca.vec(P), tf)  # (3 (n + 1)) x 1, column-major over P
     ddP = ca.jacobian(dP, tf)
@@ -262,11 +276,14 @@ def _build(problem, n: int, tau) -> dict:
         dPd = ca.jacobian(ca.vec(P), delta)
         lower.append(dPd)
     T = ca.vertcat(ca.horzcat(1, ca.DM(1, n_w - 1)), ca.horzcat(*lower))
+    if nu:
+        T = ca.diagcat(T, ca.DM.eye(nu * m))
     tf_rep = ca.repmat(tf, 1, m)
+    inputs = (Y[:9, :], tf_rep, U) if nu else (Y[:9, :], tf_rep)
     # The mapped outputs are the blocks side by side; their nonzeros, column by column, are
     # exactly those of the block-diagonal matrix.
     jac_sp = loc["jac"].sparsity_out(0)
-    Jy = loc["jac"].map(m)(Y[:9, :], tf_rep)  # nc x 10 m
+    Jy = loc["jac"].map(m)(*inputs)  # nc x width m
     Jbig = ca.sparsity_cast(Jy, ca.diagcat(*[jac_sp] * m))
     J = ca.mtimes(ca.mtimes(Jbig, A), T)  # rows point-major, like g
     if g_b:
@@ -277,19 +294,21 @@ def _build(problem, n: int, tau) -> dict:
     lam_g = ca.MX.sym("lam_g", nc * m + n_b)
     lam_f = ca.MX.sym("lam_f")
     lam_pts = lam_g[: nc * m] if n_b else lam_g
-    H_all, G_all = loc["hess"].map(m)(Y[:9, :], tf_rep, ca.reshape(lam_pts, nc, m))  # 10 x 10m, 10 x m
+    H_all, G_all = loc["hess"].map(m)(*inputs, ca.reshape(lam_pts, nc, m))  # width x width m, width x m
     Hbig = ca.sparsity_cast(H_all, ca.diagcat(*[loc["hess"].sparsity_out(0)] * m))
-    Hz = ca.densify(ca.mtimes(ca.mtimes(At, Hbig), A))
-    dLdz = ca.mtimes(At, ca.vec(G_all))
+    Hz = ca.mtimes(ca.mtimes(At, Hbig), A)
+    if not nu:
+        Hz = ca.densify(Hz)
+    dLdz = ca.mtimes(At, ca.vec(G_all))[1:n_z]  # (the control points' part)
     Hw = ca.mtimes([ca.transpose(T), Hz, T])
     # first-order term through the curvature of the arrival points in tf (and delta)
-    Hw[0, 0] = Hw[0, 0] + ca.dot(dLdz[1:], ddP)
+    Hw[0, 0] = Hw[0, 0] + ca.dot(dLdz, ddP)
     if delta is not None:
         d = n_w - 1
-        cross = ca.dot(dLdz[1:], ca.jacobian(dP, delta))
+        cross = ca.dot(dLdz, ca.jacobian(dP, delta))
         Hw[0, d] = Hw[0, d] + cross
         Hw[d, 0] = Hw[d, 0] + cross
-        Hw[d, d] = Hw[d, d] + ca.dot(dLdz[1:], ca.jacobian(dPd, delta))
+        Hw[d, d] = Hw[d, d] + ca.dot(dLdz, ca.jacobian(dPd, delta))
     if n_b:
         Hw = Hw + ca.hessian(ca.dot(lam_g[nc * m:], ca.vertcat(*g_b)), w)[0]
     hess_lag = ca.Function("hess_lag", [w, ref, lam_f, lam_g], [ca.triu(Hw)],
