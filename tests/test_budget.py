@@ -255,12 +255,25 @@ def test_hybrid_answers_when_its_bezier_stage_gets_no_time(mars, monkeypatch):
     """The Bezier stage only starts the direct stage: cut short, the answer still verifies."""
     from esail.methods import hybrid
 
-    monkeypatch.setattr(hybrid, "BEZIER_SHARE", 0.0)
+    monkeypatch.setattr(hybrid, "BEZIER_TIME_NET", 0.0)
     sol = esail.solve(mars, esail.Hybrid(), max_time_s=600.0)
     assert sol.verified and sol.converged
     assert abs(sol.tf_days - 503.89) < 0.5  # the reference family (503.89 d, docs/direct.md), within 0.1 %
     stage = sol.info["bezier"]
     assert stage is None or stage["iterations"] <= 2 * len(stage["candidates"])
+
+
+def test_the_bezier_stage_ends_at_its_iteration_count_with_or_without_a_budget(mars, monkeypatch):
+    """The Bezier stage's limit is a count of IPOPT iterations (the load cannot move it), and
+    it holds without a time budget too; the direct stage from the cut shape still verifies."""
+    from esail.methods import hybrid
+
+    monkeypatch.setattr(hybrid, "BEZIER_ITERATIONS", 12)
+    for max_time_s in (None, 600.0):
+        sol = esail.solve(mars, esail.Hybrid(), max_time_s=max_time_s)
+        assert sol.verified and sol.converged
+        stage = sol.info["bezier"]
+        assert 12 <= stage["iterations"] <= 12 + len(stage["candidates"]), stage["iterations"]
 
 
 def _slow_nlp(stall_s: float):

@@ -60,11 +60,21 @@ HYBRID_CHECK_POINTS = DEFAULT_CHECK_POINTS
 uniform points while every point was a constraint row)."""
 
 
-BEZIER_SHARE = 0.1
-"""Share of a solve's time budget the Bezier stage may use (none without a budget): its shapes
-only start the direct stage. A photon sail kept always on spent 1640 iterations and 30 s there
-on an infeasible shape, from which the direct stage then needed 18 iterations; the reference
-transfers' stages take 0.4 s (Mars) to 4.4 s (Dionysus, 1646 iterations)."""
+BEZIER_ITERATIONS = 3000
+"""IPOPT iterations the Bezier stage may use (all its guesses and refinement rounds together),
+budget or not: its shapes only start the direct stage. A count, not a time, so that the shapes
+a problem gets do not depend on the machine's load. On the grid of 2026-12-24 (before this
+rule) the first 55 stages used p50 427 and at most 2000 iterations; the reference transfers' stages
+0.4 s (Mars) to 4.4 s (Dionysus, 1646 iterations). A photon sail kept always on once spent
+1640 iterations and 30 s there on an infeasible shape, from which the direct stage needed 18."""
+
+BEZIER_TIME_NET = 0.25
+"""The share of a solve's time budget after which the Bezier stage stops even short of
+``BEZIER_ITERATIONS``: a net for a machine far slower than ours, not the rule. Before
+2026-12-24 the stage had a tenth of the budget (11 s of 110) and no count, and under load it
+bound often: Earth -> Phaethon 2030-01-01 (photon 2 mm/s^2, always on) got 771.84 d with a
+test run beside it (the stage cut after its first guess, 421 iterations in 12 s) and 399.98 d
+with 30 s; on the grid (2 workers on 2 cores) 30 of the first 58 stages reached 11 s."""
 
 
 RIVAL_MARGIN = 0.05
@@ -162,7 +172,8 @@ class Hybrid:
             sol.info["wall_time_s"] = time.perf_counter() - t0
             return sol
         shape_problem = throttle.free_throttle(problem)
-        with run.share(BEZIER_SHARE, "the Bezier stage", from_now=True):  # (also a tighter problem's, later)
+        with run.share(BEZIER_TIME_NET, "the Bezier stage", from_now=True,
+                       iterations=run.iterations + BEZIER_ITERATIONS):
             results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
         bez_build = self.bezier.build_time(shape_problem)
