@@ -107,9 +107,21 @@ def test_flyby_and_stay_checks():
 # ----------------------------------------------------------------------------- solved
 @pytest.fixture(scope="module")
 def sample_return():
-    mission = Mission(stops=[Stop("didymos", stay_min_days=30, stay_max_days=200), Stop("earth")],
+    """Mars and back (a 30-200 d stay), 2029-01-01: 1357.21 d jointly against 1621.03 d chained,
+    about 50 s; the Didymos sample return (the test below, -m slow) takes about 190 s."""
+    mission = Mission(stops=[Stop("mars", stay_min_days=30, stay_max_days=200), Stop("earth")],
                       depart="2029-01-01", sail=SAIL)
     return solve_mission(mission, max_time_s=300)
+
+
+@pytest.mark.slow
+def test_an_asteroid_sample_return_is_verified_and_no_worse_than_its_legs_in_turn():
+    mission = Mission(stops=[Stop("didymos", stay_min_days=30, stay_max_days=200), Stop("earth")],
+                      depart="2029-01-01", sail=SAIL)
+    sol = solve_mission(mission, max_time_s=300)
+    assert sol.complete and sol.converged and sol.verified, sol.verdict()
+    assert sol.total_days <= sol.info["chained"]["total_days"] + 1e-3
+    assert 30.0 - 1e-3 <= sol.events[0]["stay_days"] <= 200.0 + 1e-3
 
 
 def test_sample_return_is_verified_and_no_worse_than_its_legs_in_turn(sample_return):
@@ -146,7 +158,7 @@ def test_mission_json_round_trip_of_the_record(sample_return, tmp_path):
     paths = sample_return.write(tmp_path)
     data = json.loads((tmp_path / "mission.json").read_text())
     assert data["schema"] == "esail-mission" and data["verified"] is True
-    assert [row["to"] for row in data["table"]] == ["Didymos", "Earth"]
+    assert [row["to"] for row in data["table"]] == ["Mars", "Earth"]
     assert len(data["legs"]) == 2 and "leg-2" in paths
     lines = (tmp_path / "leg-1.csv").read_text().splitlines()
     assert lines[0].startswith("t_days") and len(lines) == len(sample_return.legs[0].kappa) + 2
