@@ -76,8 +76,9 @@ def _arrival_cylindrical(arrival, tf, ref, scale=None):
 @lru_cache(maxsize=8)
 def _local(sail, path: bool = False) -> dict:
     """The per-check-point part of the NLP, which depends on the sail alone (cached):
-    ``local`` (y, tf, u) -> constraint values, its bounds, and for the witness-free form the
-    point's Jacobian and Hessian-of-the-Lagrangian functions. y = (q, q', q''), u the witness.
+    ``local`` (y, tf, u) -> constraint values, its bounds, and the point's Jacobian and
+    Hessian-of-the-Lagrangian functions (in (y, tf), and u when there is a witness: then they
+    take u too). y = (q, q', q''), u the witness.
     ``path``: one more row, |r|^2 = rho^2 + z^2 (AU^2), for a distance limit (its bounds
     set by the NLP: :func:`_build`).
 
