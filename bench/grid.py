@@ -38,7 +38,9 @@ that are not refused, every failure with its class and message, p50/p95/max wall
                                    [--seed S] [--store bench/out/grid.sqlite] [--fresh]
                                    [--only SUBSTR] [--report] [--via cli|api]
 
-``--only "flyby |orbit |vinf2 |rmin |impact "`` runs the mission kinds alone. ``--via api`` runs each case in a fresh process through the Python API instead
+``--only "flyby |orbit |vinf2 |rmin |impact "`` runs the mission kinds alone. ``--store A
+--compare B`` prints two stores' cases side by side (an A/B of two codes run on the same
+cases, e.g. with ``--limit N --workers 1`` each, side by side, so that both see the same load). ``--via api`` runs each case in a fresh process through the Python API instead
 (``esail.solve(Rendezvous(..., **keywords))``, the keywords the CLI flags map onto, the same
 budget, exit codes and classes): for code whose CLI does not have a case's flags yet.
 
@@ -349,6 +351,43 @@ LEG_PAIRS = [("mars", "earth"), ("venus", "earth"), ("mercury", "earth"), ("didy
              ("venus", "mars"), ("ceres", "vesta"), ("vesta", "ceres"), ("mars", "jupiter")]
 
 
+def compare(store_a: Path, store_b: Path) -> None:
+    """An A/B of two stores (two codes run on the same cases): each one's classes and times
+    over the cases both hold, the cases whose class changed, the flight times that moved by
+    more than 0.1 % where both verified, and the median ratio of their wall times."""
+    def load(path):
+        if not path.exists():
+            sys.exit(f"error: --store/--compare {path}: no such store")
+        db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+        return {n: (c, w, tf) for n, c, w, tf in db.execute("SELECT name, class, wall_s, tf_days FROM results")}
+
+    a, b = load(store_a), load(store_b)
+    common = sorted(set(a) & set(b))
+    print(f"{len(common)} cases in both ({store_a.name}: A, {store_b.name}: B)")
+    for label, rows in (("A", a), ("B", b)):
+        counts = {}
+        for n in common:
+            counts[rows[n][0]] = counts.get(rows[n][0], 0) + 1
+        wall = sorted(rows[n][1] for n in common)
+        q = lambda f: wall[min(len(wall) - 1, int(f * len(wall)))]  # noqa: E731
+        print(f"{label}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
+              + f"; wall p50 {statistics.median(wall):.1f}, p95 {q(0.95):.1f}, max {wall[-1]:.1f}, "
+              f"sum {sum(wall):.0f} s, over 30 s {sum(w > 30 for w in wall)}")
+    print("class changed:")
+    for n in common:
+        if a[n][0] != b[n][0]:
+            print(f"  {n}: {a[n][0]} {a[n][1]:.0f} s -> {b[n][0]} {b[n][1]:.0f} s")
+    both = [n for n in common if a[n][0] == b[n][0] == "verified" and a[n][2] and b[n][2]]
+    moved = [n for n in both if abs(b[n][2] - a[n][2]) > 1e-3 * a[n][2]]
+    print(f"flight time moved by more than 0.1 % ({sum(b[n][2] < a[n][2] for n in moved)} shorter, "
+          f"{sum(b[n][2] > a[n][2] for n in moved)} longer):")
+    for n in moved:
+        print(f"  {n}: {a[n][2]:.2f} -> {b[n][2]:.2f} d ({a[n][1]:.0f} -> {b[n][1]:.0f} s)")
+    if both:
+        print(f"wall B / A where both verified: median {statistics.median(b[n][1] / a[n][1] for n in both):.2f} "
+              f"({len(both)} cases)")
+
+
 def leg_cases(seed: int | None = None) -> list[dict]:
     """``leg`` family: each pair at two departure years of the grid's, a rotating sail, 24 in all."""
     years = dates(12, None if seed is None else random.Random(seed + 17))
@@ -375,6 +414,8 @@ def main() -> None:
     ap.add_argument("--store", default=None, help="default bench/out/grid.sqlite (grid-seedS.sqlite with --seed)")
     ap.add_argument("--fresh", action="store_true", help="forget stored results")
     ap.add_argument("--report", action="store_true", help="print the stored results only")
+    ap.add_argument("--compare", default=None, metavar="OTHER_STORE",
+                    help="print the cases of --store and OTHER_STORE side by side (an A/B) and exit")
     ap.add_argument("--via", choices=("cli", "api"), default="cli",
                     help="run the mission-kind cases through the CLI (default) or the Python API")
     ap.add_argument("--run-api", default=None, help=argparse.SUPPRESS)  # one case (--via api's child)
@@ -384,6 +425,9 @@ def main() -> None:
 
     if args.store is None:
         args.store = str(HERE / "out" / ("grid.sqlite" if args.seed is None else f"grid-seed{args.seed}.sqlite"))
+    if args.compare is not None:
+        compare(Path(args.store), Path(args.compare))
+        return
     cases = (rendezvous_cases(args.step_months, args.seed) + point_cases() + boundary_cases(args.seed)
              + leg_cases(args.seed))
     # A fixed shuffle: a run stopped part-way (or --limit) still samples every target and kind.
