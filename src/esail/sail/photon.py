@@ -105,8 +105,9 @@ class PhotonSail(SailModel):
 @functools.lru_cache(maxsize=16)
 def _curve_sample(alpha_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The boundary curve (cos^3 phi, cos^2 phi sin phi) at 721 cone angles from 0 to
-    ``alpha_max``: the projection's seed, computed once per cone limit (as a list of 721
-    scalar evaluations per projection it was 3.1 s of an Earth -> Didymos photon solve's 17)."""
+    ``alpha_max``: the projection's seed, computed once per cone limit (before, 721 scalar
+    evaluations per projection, with the Brent search after them, took 3.1 s of an Earth ->
+    Didymos 2032 photon solve's 17)."""
     phi = np.linspace(0.0, alpha_max, 721)
     c = np.cos(phi)
     return phi, c**3, c * c * np.sin(phi)
@@ -116,9 +117,10 @@ def _nearest_angle(x: float, y: float, lo: float, hi: float) -> float:
     """The cone angle in [lo, hi] whose curve point (cos^3, cos^2 sin) is nearest (x, y): a
     root of the squared distance's derivative by Newton's method kept inside a shrinking
     bracket (bisection when a step leaves it), or an end of the interval when the distance
-    grows (or falls) across all of it. ~30 us against ~2 ms for SciPy's bounded Brent search,
-    which this replaced (agreeing to 1e-12 rad); the bracket is two steps of the 721-point
-    sample, where the distance has a single minimum."""
+    grows (or falls) across all of it. A whole projection takes ~0.1 ms with it against ~2.5 ms
+    with SciPy's bounded Brent search, which it replaced and is never farther than
+    (tests/test_sail.py); the bracket is two steps of the 721-point sample, where the distance
+    has a single minimum."""
 
     def slope(phi):  # half the derivative of the squared distance, and its derivative
         c, s = math.cos(phi), math.sin(phi)
