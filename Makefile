@@ -19,8 +19,8 @@ run: $(STAMP)
 	mkdir -p results
 	$(BIN)/esail transfer earth mars --depart 2029-02-01 --ac 1 --out results/earth-mars
 
-test: $(STAMP)
-	$(BIN)/python -m pytest
+test: $(STAMP)  # one pytest worker per CPU; a file's tests stay on one worker (module fixtures once)
+	$(BIN)/python -m pytest -n auto --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/python bench/transfers.py
