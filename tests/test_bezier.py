@@ -454,3 +454,24 @@ def test_with_no_feasible_shape_the_rivals_stop_at_an_iteration_count_not_a_time
         sol = esail.solve(problem, Hybrid(fallback=False), max_time_s=max_time_s)
         assert seen == [(1, 0, None, True), (2, 100, 400, True), (3, 350, 400, True)]
         assert sol.tf_days == 800.0
+
+
+def test_a_guess_that_passes_a_feasible_shape_and_leaves_it_returns_that_shape():
+    """The spiral 1 -> 0.5 AU (photon sail 1 mm/s^2, 3000-day bound; the grid's, throttle
+    freed as the hybrid's Bezier stage frees it): IPOPT's path for the 2-revolution guess
+    passes below a 3e-9 constraint violation by iteration 25 and ends at its cap far from it
+    (before 2026-12-24 the guess came back unconverged; the hybrid then gave up after 115 s).
+    Now the kept shape is converged and within the kept violation at its check points."""
+    r0, v0 = [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]
+    phase = math.radians(300.0)
+    rf = [0.5 * math.cos(phase), 0.5 * math.sin(phase), 0.0]
+    vf = [-(0.5 ** -0.5) * math.sin(phase), (0.5 ** -0.5) * math.cos(phase), 0.0]
+    problem = esail.problem_from_dict({"kind": "point_to_point", "r0": r0, "v0": v0, "rf": rf,
+                                       "vf": vf, "max_days": 3000, "ac_mm_s2": 1.0,
+                                       "throttle": "free", "sail": "photon"})
+    method = Bezier()
+    cand = [c for c in guess.candidates(problem, problem.sail.ac, count=method.candidates)
+            if c.revs == 2][0]
+    res = method.solve_candidate(problem, cand)
+    assert res.converged and "kept the feasible iterate" in res.status, res.status
+    assert 300 < res.shape.T * TU_DAYS < 700

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import signal
 
+import numpy as np
 import pytest
 
 import esail
@@ -340,3 +341,34 @@ def test_ctrl_c_is_still_the_users_after_the_watchdog(mars):
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
         assert run.interrupted and not run.cut
+
+
+def test_the_monitor_keeps_the_best_feasible_iterate_when_asked():
+    """With ``keep_feasible`` the monitor keeps the iterate of lowest objective among those
+    within that constraint violation: from a feasible start on the unit circle, two IPOPT
+    iterations of min -x0 leave the circle (the start is the only feasible iterate and is
+    kept); to convergence the kept iterate is the optimum; without it nothing is kept."""
+    import casadi as ca
+
+    x = ca.SX.sym("x", 2)
+    nlp = {"x": x, "f": -x[0], "g": x[0] ** 2 + x[1] ** 2 - 1}
+    bounds = {"lbg": [0.0], "ubg": [0.0]}
+
+    def solve(max_iter, keep):
+        monitor = budget.iteration_monitor(2, 1, 0)
+        solver = ca.nlpsol("c", "ipopt", nlp, {"ipopt.print_level": 0, "print_time": False,
+                                                 "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
+                                                 "iteration_callback": monitor})
+        with budget.solving():
+            res = budget.call_solver(solver, monitor, bounds, keep_feasible=keep, x0=[0.0, 1.0], **bounds)
+        return solver.stats(), res, monitor
+
+    stats, res, monitor = solve(2, 1e-8)
+    assert not stats["success"] and abs(float(res["g"])) > 1e-3  # the end left the circle
+    assert monitor.best_iteration == 0 and monitor.best_violation == 0.0
+    assert np.allclose(np.asarray(monitor.best["x"]).ravel(), [0.0, 1.0])
+    stats, res, monitor = solve(100, 1e-8)
+    assert stats["success"] and float(monitor.best["f"]) == pytest.approx(-1.0, abs=1e-8)
+    assert monitor.best_iteration == stats["iter_count"]
+    _, _, monitor = solve(2, None)
+    assert monitor.best is None

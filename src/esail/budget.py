@@ -173,13 +173,15 @@ def solving(max_time_s: float | None = None, progress=None):
         _CURRENT.reset(token)
 
 
-def call_solver(solver, monitor, bounds: dict, **args):
+def call_solver(solver, monitor, bounds: dict, keep_feasible: float | None = None, **args):
     """Run one IPOPT solve under the current budget; raise ``KeyboardInterrupt`` if Ctrl-C
-    stopped it. ``bounds``: the call's lbg/ubg (for the progress report's violation)."""
+    stopped it. ``bounds``: the call's lbg/ubg (for the progress report's violation).
+    ``keep_feasible``: the monitor also keeps the iterate of lowest objective among those
+    whose constraint violation is at most this (``monitor.best``; see the monitor)."""
     run = current()
     run.check()
     if monitor is not None:
-        monitor.start(run, bounds.get("lbg"), bounds.get("ubg"))
+        monitor.start(run, bounds.get("lbg"), bounds.get("ubg"), keep_feasible=keep_feasible)
     timer = _watchdog(run)
     run.in_solver = True
     try:
@@ -338,13 +340,29 @@ def _monitor_class():
             self._sizes = {"x": nx, "lam_x": nx, "g": ng, "lam_g": ng, "p": np_, "lam_p": np_, "f": 1}
             self._run, self._lbg, self._ubg, self._k = None, None, None, 0
             self.last = None
+            self.best, self.best_iteration, self.best_violation = None, None, None
+            self._keep = None
             self.construct("iteration_monitor", {})
 
-        def start(self, run, lbg, ubg):
+        def start(self, run, lbg, ubg, keep_feasible=None):
+            """Watch one solve. ``keep_feasible``: also keep, as ``best`` (a dict like an
+            nlpsol result; ``best_iteration``, ``best_violation``), the iterate of lowest
+            objective among those whose largest constraint violation is at most this (the
+            variable bounds IPOPT keeps itself): an interior-point path can pass through
+            feasible points and leave them again (the spiral to 0.5 AU's Bezier guesses:
+            1e-12 on the way, 0.8 to 17 at the iteration cap)."""
             self._run, self._k = run, -1  # IPOPT reports its starting point as iteration 0
             self.last = None
+            self.best, self.best_iteration, self.best_violation = None, None, None
+            self._keep = keep_feasible
             self._lbg = None if lbg is None else np.asarray(lbg, dtype=float).ravel()
             self._ubg = None if ubg is None else np.asarray(ubg, dtype=float).ravel()
+
+        def _violation(self, g) -> float:
+            if self._lbg is None or not self._lbg.size:
+                return math.nan
+            g = np.asarray(g).ravel()
+            return float(np.max(np.maximum(self._lbg - g, g - self._ubg), initial=0.0))
 
         def stop(self):
             self._run = None
@@ -386,15 +404,19 @@ def _monitor_class():
                 run.iterations += 1
             if run.watchdog:  # what a cut inside the next iteration returns
                 self.last = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
+            inf = None
+            if self._keep is not None:
+                inf = self._violation(arg[2])
+                f = float(arg[1])
+                if inf <= self._keep and (self.best is None or f < float(self.best["f"])):
+                    self.best = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
+                    self.best_iteration, self.best_violation = self._k, inf
             if run.stop_requested():
                 return [1]
             due = getattr(run.progress, "due", None)
             if run.progress is not None and (due is None or due(run.elapsed_s())):
-                inf = math.nan
-                if self._lbg is not None and self._lbg.size:
-                    g = np.asarray(arg[2]).ravel()
-                    inf = float(np.max(np.maximum(self._lbg - g, g - self._ubg), initial=0.0))
-                run.report(event="iteration", iteration=self._k, inf_pr=inf)
+                run.report(event="iteration", iteration=self._k,
+                           inf_pr=self._violation(arg[2]) if inf is None else inf)
             return [0]
 
     return IterationMonitor

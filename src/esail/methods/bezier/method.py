@@ -54,6 +54,15 @@ constrain it further, so it can neither become the best shape nor a hybrid rival
 shape (1139 d against 504 d) skips four re-solves, 0.16 s of 0.5 s."""
 BARRIER = {"mu_strategy": "adaptive", "mu_oracle": "quality-function"}
 """IPOPT's barrier update in every Bezier solve unless ``ipopt_options`` say otherwise."""
+KEEP_FEASIBLE = 1e-8
+"""A Bezier solve that ends unconverged (the iteration cap, restoration failure, a point of
+local infeasibility) returns instead the shortest iterate on its path whose constraint
+violation (canonical units: the S constraints at the check points, the boundary rows) was at
+most this, if any: the shape is a warm start, and a feasible one ranks (and is refined) as
+converged. Measured on the spiral 1 -> 0.5 AU (photon sail 1 mm/s^2, always on, 3000-day
+bound): each of its four guesses passed below 3e-9 (three below 3e-12) and ended at the cap
+at 0.8 to 17; of 22 guesses of five asteroid cases none went below 0.04 (unchanged)."""
+
 PATH_REFINE_KM = 10.0
 """Adaptive check points with a distance limit: grid points where the shape oversteps it by
 more than this (km) become check points too (the verification allows 100 km,
@@ -520,13 +529,19 @@ class Bezier:
         if lam_x is not None:
             args.update(lam_x0=lam_x, lam_g0=lam_g)
         t_solve, c_solve = time.perf_counter(), time.process_time()
-        res = budget.call_solver(solver, monitor, nlp, **args)
+        res = budget.call_solver(solver, monitor, nlp, keep_feasible=KEEP_FEASIBLE, **args)
         solve_s, cpu_s = time.perf_counter() - t_solve, time.process_time() - c_solve
         stats = budget.solver_stats(solver, res)
+        success = bool(stats.get("success", False))
+        status = budget.stopped_status(str(stats.get("return_status", "unknown")))
+        if not success and monitor.best is not None:
+            # The path passed through a feasible shape and left it: that shape, not the end.
+            res, success = monitor.best, True
+            status = (f"{status}; kept the feasible iterate of iteration {monitor.best_iteration} "
+                      f"(constraint violation {monitor.best_violation:.1e}), not a KKT point")
         return {"x": np.asarray(res["x"]).ravel(), "lam_x": np.asarray(res["lam_x"]).ravel(),
                 "lam_g": np.asarray(res["lam_g"]).ravel(), "solve_s": solve_s, "cpu_s": cpu_s,
-                "success": bool(stats.get("success", False)),
-                "status": budget.stopped_status(str(stats.get("return_status", "unknown"))),
+                "success": success, "status": status,
                 "iterations": int(stats.get("iter_count", -1))}
 
     def _shape(self, problem, nlp, x, ref) -> BezierShape:
