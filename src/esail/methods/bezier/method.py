@@ -61,7 +61,8 @@ violation (canonical units: the S constraints at the check points, the boundary 
 most this, if any: the shape is a warm start, and a feasible one ranks (and is refined) as
 converged. Measured on the spiral 1 -> 0.5 AU (photon sail 1 mm/s^2, always on, 3000-day
 bound): each of its four guesses passed below 3e-9 (three below 3e-12) and ended at the cap
-at 0.8 to 17; of 22 guesses of five asteroid cases none went below 0.04 (unchanged)."""
+at 0.8 to 17; of 23 guesses of six asteroid cases the one that went below it converged there
+and the others never came below 0.04 (unchanged; docs/bezier.md)."""
 
 PATH_REFINE_KM = 10.0
 """Adaptive check points with a distance limit: grid points where the shape oversteps it by
