@@ -50,8 +50,7 @@ class PhotonSail(SailModel):
 
     # ---------------------------------------------------------- set geometry (NumPy)
     def _curve(self, phi):
-        c = math.cos(phi)
-        return c**3, c * c * math.sin(phi)
+        return _curve_xy(math.cos(phi), math.sin(phi))
 
     def _contains_unit(self, x, y, tol):
         rho = math.hypot(x, y)
@@ -109,8 +108,13 @@ def _curve_sample(alpha_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     evaluations per projection, with the Brent search after them, took 3.1 s of an Earth ->
     Didymos 2032 photon solve's 17)."""
     phi = np.linspace(0.0, alpha_max, 721)
-    c = np.cos(phi)
-    return phi, c**3, c * c * np.sin(phi)
+    return (phi, *_curve_xy(np.cos(phi), np.sin(phi)))
+
+
+def _curve_xy(c, s):
+    """The boundary curve's point (cos^3 phi, cos^2 phi sin phi) from c = cos phi, s = sin phi
+    (floats or arrays)."""
+    return c**3, c * c * s
 
 
 def _nearest_angle(x: float, y: float, lo: float, hi: float) -> float:
@@ -124,7 +128,7 @@ def _nearest_angle(x: float, y: float, lo: float, hi: float) -> float:
 
     def slope(phi):  # half the derivative of the squared distance, and its derivative
         c, s = math.cos(phi), math.sin(phi)
-        X, Y = c**3, c * c * s
+        X, Y = _curve_xy(c, s)
         dX, dY = -3.0 * c * c * s, c**3 - 2.0 * c * s * s
         ddX, ddY = 6.0 * c * s * s - 3.0 * c**3, 2.0 * s**3 - 7.0 * c * c * s
         return (X - x) * dX + (Y - y) * dY, dX * dX + (X - x) * ddX + dY * dY + (Y - y) * ddY
