@@ -333,26 +333,32 @@ def test_a_shape_found_again_from_another_guess_is_not_a_rival():
     assert _rivals([best, same, close, far], best, RIVAL_MARGIN) == [close]
 
 
-def test_with_no_feasible_shape_every_other_count_is_a_rival_least_infeasible_first():
-    """The hybrid's rivals when no shape is feasible (Earth -> Mercury 2029-02-01: the least
-    infeasible shape's direct stage fails, two others' verify): the other counts' shapes, per
-    count its least infeasible, converged before failed, at most ``UNRANKED_RIVALS``; a count
-    with no finite flight time is none."""
+def test_with_no_feasible_shape_the_direct_stages_go_fewest_revolutions_first():
+    """The hybrid's order of direct stages when no shape is feasible: per count its least
+    infeasible shape, those whose Bezier NLP converged first (least infeasible first), then the
+    others fewest revolutions first, the first and at most ``UNRANKED_RIVALS`` more; a count
+    with no finite flight time is none. Earth -> Mercury 2029-01-01 (E-sail 1 mm/s^2), its four
+    shapes as measured: only the 3-revolution one's direct stage verifies (616.03 d); the least
+    infeasible (8) went first before, and the solve gave up at its budget."""
     from types import SimpleNamespace
 
-    from esail.methods.hybrid import UNRANKED_RIVALS, _rivals
+    from esail.methods.hybrid import UNRANKED_RIVALS, _unranked
 
     def shape(revs, violation, converged=False, T=10.0):
         return SimpleNamespace(revs=revs, feasible=False, converged=converged, shape=SimpleNamespace(T=T),
                                feasibility={"max_violation": violation})
 
-    best, four_again = shape(4, 0.51), shape(4, 0.6)
+    seven, eight, twelve, three = shape(7, 1.21), shape(8, 0.88), shape(12, 24.5), shape(3, 1.76)
+    assert _unranked([seven, eight, twelve, three]) == [three, seven, eight, twelve]
+
+    four, four_again = shape(4, 0.51), shape(4, 0.6)
     five, six, six_worse, eight = shape(5, 0.78), shape(6, 1.77), shape(6, 2.5), shape(8, 1.03)
-    stalled_nine, no_time = shape(9, 3.0, converged=True), shape(7, 0.1, T=float("nan"))
+    stalled_nine, stalled_ten = shape(9, 3.0, converged=True), shape(10, 2.0, converged=True)
+    no_time = shape(2, 0.1, T=float("nan"))
     assert UNRANKED_RIVALS == 3
-    got = _rivals([best, four_again, five, six, six_worse, eight, stalled_nine, no_time], best, 0.05)
-    assert got == [stalled_nine, five, eight]
-    assert _rivals([best, five, six_worse, six], best, 0.05) == [five, six]
+    got = _unranked([six_worse, four_again, five, four, six, eight, stalled_nine, no_time, stalled_ten])
+    assert got == [stalled_ten, stalled_nine, four, five]
+    assert _unranked([no_time]) == []
 
 
 def test_an_infeasible_shape_that_ran_off_starts_the_direct_stage_from_its_guess(monkeypatch):

@@ -176,6 +176,9 @@ class Hybrid:
                        iterations=run.iterations + BEZIER_ITERATIONS):
             results = self.bezier.solve_shapes(shape_problem)
         best = self.bezier.best(results)
+        order = [] if best.feasible else _unranked(results)
+        if order:
+            best = order[0]  # (with no feasible shape: see _unranked)
         bez_build = self.bezier.build_time(shape_problem)
         bez_solve = sum(r.solve_time_s for r in results)
         bez_wall = time.perf_counter() - t0
@@ -196,7 +199,12 @@ class Hybrid:
         bezier_iterations = run.iterations  # (the Bezier stage's: the direct stages start here)
         sol = self._from_shape(problem, best, max_iter=cap, unranked=unranked)
         tighter = problem.tightened() if unranked else None
-        rivals = [] if tighter is not None else _rivals(results, best, self.rival_margin)
+        if tighter is not None:
+            rivals = []
+        elif best.feasible:
+            rivals = _rivals(results, best, self.rival_margin)
+        else:
+            rivals = order[1:]
         stage["rivals"] = [{"revs": r.revs, "tf_days": r.shape.T * TU_DAYS} for r in rivals]
         limit = _rival_iterations(run.iterations, bezier_iterations) if sol.verified else None
         for rival in rivals:
@@ -377,12 +385,7 @@ def _rivals(results, best, margin: float) -> list:
     whose flight time is below the best shape's times (1 + margin): the Bezier ranking cannot
     tell such families apart (its flight times run 0.1 % to 17 % above the direct optima, and
     a count whose NLP stalled may still be the better family), so the direct stage decides.
-
-    When no shape is feasible, every other count's shape is a rival, the least infeasible
-    first (:func:`_unranked`): an infeasible shape's violation says little about where the
-    direct stage goes from it."""
-    if not best.feasible:
-        return _unranked(results, best)
+    (When no shape is feasible, :func:`_unranked` orders every count's shape instead.)"""
     close = [r for r in results if r.revs != best.revs and np.isfinite(r.shape.T)
              and r.shape.T <= best.shape.T * (1.0 + margin)
              # (not another count's guess that found the best shape itself)
@@ -444,16 +447,28 @@ UNRANKED_RIVALS = 3
 method tries at most four revolution counts)."""
 
 
-def _unranked(results, best) -> list:
-    """With no feasible shape, the other counts' shapes (per count its least infeasible; those
-    with a finite flight time), the converged before the failed, then by violation. Earth ->
-    Mercury 2029-02-01 (E-sail 1 mm/s^2), four infeasible shapes: the least infeasible
-    (4 revolutions, violation 0.51) leads the direct stage to Infeasible_Problem_Detected after
-    456 iterations, and the cold guesses after it spent the rest of a 110 s budget on
-    iterations of 1.3 s each (inertia corrections); from the others' shapes the direct stage
-    verifies 683.09 d (5 revolutions, 1.4 s), 613.03 d (6, 4.5 s) and 891.98 d (8, 8.1 s)."""
-    others = [r for r in results if r.revs != best.revs and np.isfinite(r.shape.T)]
-    return _best_per_count(others, lambda r: (0 if r.converged else 1, r.feasibility["max_violation"]))[:UNRANKED_RIVALS]
+def _unranked(results) -> list:
+    """With no feasible shape, the shapes the direct stages start from, in order: per
+    revolution count its least infeasible shape (a finite flight time), those whose Bezier NLP
+    converged first (least infeasible first), then the others fewest revolutions first; the
+    first and at most ``UNRANKED_RIVALS`` more. An infeasible shape's violation says little
+    about where the direct stage goes from it, while a shape with more revolutions than the
+    answer's makes that stage unwind them on a finer mesh (25 segments per revolution), the
+    dearest kind of failure. Measured 2026-12-24, every shape's direct stage (600-iteration
+    cap, E-sail 1 mm/s^2; revolutions: outcome, wall time): Earth -> Mercury 2029-01-01, 3:
+    616.03 d verified in 22 s; 7, 8, 12: not converged in 58, 52 and 96 s, the iterates drifting
+    to 6.7-7.8 revolutions (the least infeasible, 8, went first, and the solve gave up at the
+    110 s budget); 2029-07-21, 4: failed in 5 s, 5: 779.8 d verified in 50 s, 6 and 8: not
+    converged in 65 and 184 s (the least infeasible, 8, first). Of the six asteroid cases whose
+    every direct stage was logged (photon sail and E-sail, docs/robustness.md) the least
+    infeasible shape had the fewest revolutions in five; in the sixth, Earth -> Dionysus
+    2033-01-01 (photon sail 0.5 mm/s^2), the 1-revolution stage failed in 306 iterations (9 s)
+    and the 2-revolution one verified. Until 2026-12-24 the least infeasible shape went first
+    and the others followed by violation."""
+    finite = [r for r in results if np.isfinite(r.shape.T)]
+    per_count = _best_per_count(finite, lambda r: (0 if r.converged else 1, r.feasibility["max_violation"]))
+    order = sorted(per_count, key=lambda r: (0, r.feasibility["max_violation"]) if r.converged else (1, r.revs))
+    return order[:1 + UNRANKED_RIVALS]
 
 
 RAN_OFF_SWEEP = 3.0
