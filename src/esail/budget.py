@@ -402,14 +402,15 @@ def _monitor_class():
             self._k += 1
             if self._k > 0:  # (iteration 0 is the starting point)
                 run.iterations += 1
+            snapshot = None  # this iterate as a dict like an nlpsol result, made at most once
             if run.watchdog:  # what a cut inside the next iteration returns
-                self.last = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
+                self.last = snapshot = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
             inf = None
             if self._keep is not None:
                 inf = self._violation(arg[2])
                 f = float(arg[1])
                 if inf <= self._keep and (self.best is None or f < float(self.best["f"])):
-                    self.best = {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
+                    self.best = snapshot or {name: ca.DM(arg[i]) for i, name in enumerate(ca.nlpsol_out())}
                     self.best_iteration, self.best_violation = self._k, inf
             if run.stop_requested():
                 return [1]
