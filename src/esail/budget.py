@@ -71,6 +71,13 @@ class Run:
         return ((self.share_deadline is not None and time.monotonic() >= self.share_deadline)
                 or (self.share_iterations is not None and self.iterations >= self.share_iterations))
 
+    def past(self, fraction: float, iterations: int | None = None) -> bool:
+        """Whether ``fraction`` of the time budget is already spent (never without one), or the
+        solve's IPOPT iteration count has reached ``iterations``: a stage that :meth:`share`
+        would stop at once is not started."""
+        return ((self.max_time_s is not None and self.elapsed_s() >= fraction * self.max_time_s)
+                or (iterations is not None and self.iterations >= iterations))
+
     @contextlib.contextmanager
     def share(self, fraction: float | None, name: str, from_now: bool = False,
               iterations: int | None = None):

@@ -211,8 +211,7 @@ class Hybrid:
             if run.expired():
                 break
             bounded = unranked and limit is not None  # (the others, once one verified, when no shape is feasible)
-            if bounded and (run.iterations >= limit or (run.max_time_s is not None and
-                                                         run.elapsed_s() >= OTHER_SHAPES_SHARE * run.max_time_s)):
+            if bounded and run.past(OTHER_SHAPES_SHARE, iterations=limit):
                 break
             run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
             with run.share(OTHER_SHAPES_SHARE, "the other shapes", iterations=limit) if bounded else contextlib.nullcontext():
@@ -459,7 +458,10 @@ def _unranked(results) -> list:
     616.03 d verified in 22 s; 7, 8, 12: not converged in 58, 52 and 96 s, the iterates drifting
     to 6.7-7.8 revolutions (the least infeasible, 8, went first, and the solve gave up at the
     110 s budget); 2029-07-21, 4: failed in 5 s, 5: 779.8 d verified in 50 s, 6 and 8: not
-    converged in 65 and 184 s (the least infeasible, 8, first). Of the six asteroid cases whose
+    converged in 65 and 184 s (the least infeasible, 8, first); against it, 2028-07-01, 3 and 6:
+    718.14 and 718.06 d verified in 70 iterations each, 7 (the least infeasible): not converged,
+    10: 683.23 d in 387 (its stage unwinds to 2.99 revolutions), which the rival rule's
+    iterations no longer reach (docs/bezier.md). Of the six asteroid cases whose
     every direct stage was logged (photon sail and E-sail, docs/robustness.md) the least
     infeasible shape had the fewest revolutions in five; in the sixth, Earth -> Dionysus
     2033-01-01 (photon sail 0.5 mm/s^2), the 1-revolution stage failed in 306 iterations (9 s)

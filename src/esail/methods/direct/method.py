@@ -153,7 +153,7 @@ class Direct:
             if sols and run.expired():
                 break
             rival = any(s.converged for s in sols)
-            if rival and run.max_time_s is not None and run.elapsed_s() >= OTHER_GUESSES_SHARE * run.max_time_s:
+            if rival and run.past(OTHER_GUESSES_SHARE):
                 break
             run.stage(f"direct: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
             # Verification (a DOP853 re-integration) waits until a candidate could be kept.
