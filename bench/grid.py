@@ -51,6 +51,7 @@ random day within its step (the first-of-the-month grid is the one failures were
 from __future__ import annotations
 
 import argparse
+import collections
 import json
 import math
 import os
@@ -317,11 +318,20 @@ def open_store(path: Path, fresh: bool) -> sqlite3.Connection:
     return db
 
 
+def class_counts(classes) -> str:
+    """"verified 12, gave-up 1, ...": how many cases of each class (sorted by name)."""
+    return ", ".join(f"{k} {v}" for k, v in sorted(collections.Counter(classes).items()))
+
+
+def wall_summary(walls) -> str:
+    """p50, p95 (nearest rank) and max of wall times (s), for the report and the A/B alike."""
+    walls = sorted(walls)
+    p95 = walls[min(len(walls) - 1, int(math.ceil(0.95 * len(walls))) - 1)]
+    return f"p50 {statistics.median(walls):.1f}, p95 {p95:.1f}, max {walls[-1]:.1f}"
+
+
 def report(rows: list[dict]) -> None:
-    counts = {}
-    for r in rows:
-        counts[r["class"]] = counts.get(r["class"], 0) + 1
-    print(f"\n{len(rows)} cases: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    print(f"\n{len(rows)} cases: " + class_counts(r["class"] for r in rows))
     should_solve = [r for r in rows if r["expect"] == "solve" and r["class"] != "refused"]
     refused = [r for r in rows if r["expect"] == "solve" and r["class"] == "refused"]
     ok = sum(r["class"] == "verified" for r in should_solve)
@@ -331,10 +341,8 @@ def report(rows: list[dict]) -> None:
     special = [r for r in rows if r["expect"] != "solve"]
     if special:
         print(f"expected refusals / either: {sum(r['correct'] for r in special)} of {len(special)} handled")
-    walls = sorted(r["wall_s"] for r in rows)
-    if walls:
-        p = lambda q: walls[min(len(walls) - 1, int(math.ceil(q * len(walls))) - 1)]  # noqa: E731
-        print(f"wall time per case (s): p50 {statistics.median(walls):.1f}, p95 {p(0.95):.1f}, max {walls[-1]:.1f}")
+    if rows:
+        print(f"wall time per case (s): {wall_summary(r['wall_s'] for r in rows)}")
     bad = [r for r in rows if not r["correct"]]
     if bad:
         print("\nnot verified / not as expected:")
@@ -364,14 +372,11 @@ def compare(store_a: Path, store_b: Path) -> None:
     a, b = load(store_a), load(store_b)
     common = sorted(set(a) & set(b))
     print(f"{len(common)} cases in both ({store_a.name}: A, {store_b.name}: B)")
+    if not common:
+        return
     for label, rows in (("A", a), ("B", b)):
-        counts = {}
-        for n in common:
-            counts[rows[n][0]] = counts.get(rows[n][0], 0) + 1
-        wall = sorted(rows[n][1] for n in common)
-        q = lambda f: wall[min(len(wall) - 1, int(f * len(wall)))]  # noqa: E731
-        print(f"{label}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items()))
-              + f"; wall p50 {statistics.median(wall):.1f}, p95 {q(0.95):.1f}, max {wall[-1]:.1f}, "
+        wall = [rows[n][1] for n in common]
+        print(f"{label}: {class_counts(rows[n][0] for n in common)}; wall {wall_summary(wall)}, "
               f"sum {sum(wall):.0f} s, over 30 s {sum(w > 30 for w in wall)}")
     print("class changed:")
     for n in common:
