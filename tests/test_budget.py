@@ -372,3 +372,35 @@ def test_the_monitor_keeps_the_best_feasible_iterate_when_asked():
     assert monitor.best_iteration == stats["iter_count"]
     _, _, monitor = solve(2, None)
     assert monitor.best is None
+
+
+def test_the_transfer_budget_counts_building_the_problem(tmp_path, monkeypatch):
+    """``esail transfer --max-time`` bounds the command, not only the solve after the problem
+    is built: an asteroid's N-body propagation over the flight-time bound takes seconds (the
+    grid's Earth -> Icarus 2033-01-01 ended at 126.9 s under a 110 s budget). Here building
+    is made to take 3 s against a 2.5 s budget: the solve must start with nothing left."""
+    import time
+
+    from typer.testing import CliRunner
+
+    from esail import problem as problem_module
+    from esail.cli.app import app
+
+    real = problem_module.check_reachable
+    monkeypatch.setattr(problem_module, "check_reachable", lambda p: (time.sleep(3.0), real(p))[1])
+    result = CliRunner().invoke(app, ["transfer", "earth", "mars", "--depart", "2029-02-01", "--quiet",
+                                      "--max-time", "2.5", "--out", str(tmp_path / "out")])
+    assert result.exit_code == 1, result.output
+    said = result.output + (result.stderr if result.stderr_bytes is not None else "")
+    assert "gave up after" in said
+    seconds = float(said.split("gave up after", 1)[1].split()[0])
+    assert seconds >= 3.0  # the clock started before the problem was built
+
+
+def test_a_budget_may_count_from_an_earlier_start():
+    import time
+
+    with budget.solving(max_time_s=5.0, started=time.monotonic() - 6.0) as run:
+        assert run.expired() and run.elapsed_s() >= 6.0
+    with budget.solving(max_time_s=5.0, started=time.monotonic() + 60.0) as run:  # (never later than now)
+        assert not run.expired() and run.elapsed_s() < 1.0

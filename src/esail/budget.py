@@ -141,10 +141,16 @@ def active() -> bool:
 
 
 @contextlib.contextmanager
-def solving(max_time_s: float | None = None, progress=None):
+def solving(max_time_s: float | None = None, progress=None, started: float | None = None):
     """Open the budget of one solve; nested calls join the outermost one.
 
     ``max_time_s``: None for no limit. ``progress``: a callable taking event dicts, or None.
+    ``started``: the ``time.monotonic()`` the budget counts from (default: now). ``esail
+    transfer`` and a sweep's case pass the moment they began building the problem, whose
+    ephemeris may take seconds (an asteroid's N-body propagation over the whole flight-time
+    bound: Earth -> Icarus 2033-01-01, 29 years, 5 s on a loaded 2-core machine), so that the
+    budget bounds the whole command: the grid's Icarus case ended at 126.9 s under a 110 s
+    budget that had started after that propagation.
     In the main thread, SIGINT is recorded for :meth:`Run.check` while the solve runs.
     """
     outer = _CURRENT.get()
@@ -157,6 +163,8 @@ def solving(max_time_s: float | None = None, progress=None):
 
         raise InputError(f"max_time_s (--max-time) = {max_time_s!r}: give a positive number of seconds.")
     run = Run(max_time_s=None if max_time_s is None else float(max_time_s), progress=progress)
+    if started is not None:
+        run.started = min(float(started), run.started)
     token = _CURRENT.set(run)
     previous = None
     if threading.current_thread() is threading.main_thread():

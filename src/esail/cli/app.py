@@ -223,7 +223,7 @@ def transfer(
     no_plots: bool = typer.Option(False, "--no-plots", help="With --out, skip the PNG figures."),
     json_out: bool = typer.Option(False, "--json", help="Print the solution summary as JSON."),
     verbose: bool = typer.Option(False, "--verbose", help="Show IPOPT's iterations."),
-    max_time: float = typer.Option(DEFAULT_MAX_TIME_S, "--max-time", help="Wall-time budget of the solve, seconds: when it is spent the solve stops with its best result (exit 1 unless it converged and verified)."),
+    max_time: float = typer.Option(DEFAULT_MAX_TIME_S, "--max-time", help="Wall-time budget of the command, seconds, counted from its start (building the problem's ephemeris included): when it is spent the solve stops with its best result (exit 1 unless it converged and verified)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress lines on stderr."),
 ):
     """Minimum-time transfer from DEPARTURE to TARGET, verified by independent integration.
@@ -239,11 +239,14 @@ def transfer(
     --json prints the solution.json document plus "verdict" and "files"
     (docs/solution-schema.md), or {"error": {...}} when there is none.
     """
+    import time
+
     from ..errors import InputError
     from ..methods import make_method
     from ..problem import PointToPoint, Rendezvous
     from ..sail import make_sail
 
+    started = time.monotonic()  # the budget counts from here: building the problem is part of it
     if (method or DEFAULT_METHOD).lower() == "direct" and (degree is not None or check_points is not None):
         raise InputError("--degree / --check-points set the Bezier shape: use them with --method bezier or hybrid.")
     solver = make_method(method, segments=segments, revs=revs, degree=degree,
@@ -299,7 +302,7 @@ def transfer(
     try:
         printer = None if quiet else ProgressPrinter()
         try:
-            with solving(max_time_s=max_time, progress=printer):
+            with solving(max_time_s=max_time, progress=printer, started=started):
                 sol = solver.solve(problem)
         finally:
             if printer is not None:

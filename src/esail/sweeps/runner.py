@@ -137,10 +137,11 @@ def solve_case(case: Case, warm_json: str | None = None, policy: str = "fallback
     def solve() -> dict:
         from ..solution import Solution
 
+        started = time.monotonic()  # (the budget covers building the problem, as in esail transfer)
         problem = build_problem(case)
         method = build_method(case)
         warm = Solution.from_json(warm_json) if warm_json else None
-        with budget.solving(max_time_s=CASE_MAX_TIME_S):
+        with budget.solving(max_time_s=CASE_MAX_TIME_S, started=started):
             sol, how = solve_with_policy(problem, method, warm, policy)
         if _interrupted():
             raise KeyboardInterrupt
