@@ -481,3 +481,20 @@ def test_a_guess_that_passes_a_feasible_shape_and_leaves_it_returns_that_shape()
     res = method.solve_candidate(problem, cand)
     assert res.converged and "kept the feasible iterate" in res.status, res.status
     assert 300 < res.shape.T * TU_DAYS < 700
+
+
+def test_leaving_earlier_never_arrives_later_with_a_free_throttle():
+    """With a free throttle, leaving Earth earlier can always arrive as early as leaving later
+    (coast along Earth's orbit, then fly the later transfer): the arrival epoch cannot decrease
+    with the departure date. Earth -> Mars 2028-05-20 (E-sail 1 mm/s^2) arrived 1057.90 d later,
+    2031-04-11, while leaving 2028-07-29 arrives 690.71 d later, 2030-06-19: its later guess (762
+    d, 1 revolution), capped at twice the first shape's iterations, had run off to 3572 d and
+    was never a direct stage's start (``SHORTER_GUESS_FULL_CAP``; 753.86 d now)."""
+    from esail.units import DAY_S
+
+    sail = ESail(ac_mm_s2=1.0)
+    early = esail.solve(Rendezvous("mars", depart="2028-05-20", sail=sail), esail.Hybrid())
+    late = esail.solve(Rendezvous("mars", depart="2028-07-29", sail=sail), esail.Hybrid())
+    assert early.verified and late.verified
+    arrival = lambda sol: sol.problem.et0 + sol.tf_days * DAY_S  # noqa: E731
+    assert arrival(early) <= arrival(late) + DAY_S, (early.tf_days, late.tf_days)

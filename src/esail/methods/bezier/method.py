@@ -118,6 +118,15 @@ class ShapeResult:
         return self.converged and self.feasibility["feasible"]
 
 
+SHORTER_GUESS_FULL_CAP = True
+"""A later guess whose flight time is below the shortest feasible shape found so far gets the
+full iteration cap (``max_iter``), not twice the first solve's: it is the one that may lead to
+a shorter family. Earth -> Mars 2028-05-20 (E-sail 1 mm/s^2): the 0-revolution shape is
+feasible at 1090 d after 63 iterations; the (762 d, 1 revolution) guess, capped at 126, had run
+off to 3572 d, and with the full cap converges to a feasible 773 d shape after 427 (2.8 s),
+from which the direct stage verifies 753.86 d where the hybrid gave 1057.90 d."""
+
+
 @dataclass
 class Bezier:
     """Bezier shape-based settings (MODEL.md section 6).
@@ -251,7 +260,11 @@ class Bezier:
             run.stage(f"bezier: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
             feasible = [r.shape.T for r in results if r.feasible]
             below = min(feasible) * (1.0 + OUTRUN_MARGIN) if feasible else None
-            res = self.solve_candidate(problem, cand, max_iter=iter_cap, refine_below=below)
+            # A guess that flies faster than the shortest feasible shape so far may lead to a
+            # shorter family: chased with the full cap (SHORTER_GUESS_FULL_CAP), not checked.
+            shorter = bool(feasible) and cand.T < min(feasible)
+            cap = self.max_iter if shorter and SHORTER_GUESS_FULL_CAP else iter_cap
+            res = self.solve_candidate(problem, cand, max_iter=cap, refine_below=below)
             if res.feasible or res.outrun:
                 settled.add(cand.revs)
             if not results and res.converged:
