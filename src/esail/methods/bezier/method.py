@@ -258,11 +258,11 @@ class Bezier:
             if results and run.expired():
                 break
             run.stage(f"bezier: guess {i + 1} of {len(cands)} ({cand.revs} revolutions)")
-            feasible = [r.shape.T for r in results if r.feasible]
-            below = min(feasible) * (1.0 + OUTRUN_MARGIN) if feasible else None
+            shortest = min((r.shape.T for r in results if r.feasible), default=None)
+            below = shortest * (1.0 + OUTRUN_MARGIN) if shortest is not None else None
             # A guess that flies faster than the shortest feasible shape so far may lead to a
             # shorter family: chased with the full cap (SHORTER_GUESS_FULL_CAP), not checked.
-            shorter = bool(feasible) and cand.T < min(feasible)
+            shorter = shortest is not None and cand.T < shortest
             cap = self.max_iter if shorter and SHORTER_GUESS_FULL_CAP else iter_cap
             res = self.solve_candidate(problem, cand, max_iter=cap, refine_below=below)
             if res.feasible or res.outrun:
