@@ -33,3 +33,13 @@ def assert_structured_derivatives_match(nlp, w0, ref, lam):
     H_auto = np.asarray(ca.Function("h", [x, p], [ca.triu(ca.hessian(ca.dot(ca.DM(lam), g), x)[0])])(w0, ref))
     H_mine = np.asarray(nlp["options"]["hess_lag"](w0, ref, 1.0, lam))
     np.testing.assert_allclose(H_mine, H_auto, rtol=1e-10, atol=1e-10 * np.abs(H_auto).max())
+
+# The suite runs against a disk cache of its own (esail.cache), empty at the start: it never
+# reads or fills the user's ~/.cache/esail, and every run integrates what it needs as a fresh
+# machine would (the cache's own tests point ESAIL_CACHE_DIR elsewhere).
+import atexit
+import shutil
+import tempfile
+
+os.environ["ESAIL_CACHE_DIR"] = tempfile.mkdtemp(prefix="esail-test-cache-")
+atexit.register(shutil.rmtree, os.environ["ESAIL_CACHE_DIR"], True)

@@ -42,13 +42,24 @@ on the order the epochs were asked for (a survey's Dask worker and this process 
 last bit). A 2029 solve from 2026 elements integrates four years, not the kernel's century and
 a half.
 
+Disk cache. Each chunk, once integrated, is stored in esail's disk cache (:mod:`esail.cache`,
+``~/.cache/esail/nbody`` unless ``ESAIL_CACHE_DIR`` says otherwise) under a hash of everything it
+depends on: this module's source, the elements and their epoch, the GMs, the relativity switch,
+the planet grid, the tolerances, the kernel file (path, size, modification time), the chunk's
+ends and starting state, SciPy's and NumPy's versions. A later process reads it back instead of
+integrating: the same bits (``tests/test_cache.py``), in milliseconds (Earth -> Didymos
+2031-01-01: building the problem 2.7 s -> 1.3 s, most of what is left importing
+``scipy.integrate``, which the verification needs anyway).
+
 The span is the kernel's, less ``SPAN_MARGIN_DAYS`` at each end (the planet grid reaches past
 the integrated stretch); epochs outside it raise ``EphemerisRangeError``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -104,6 +115,11 @@ differed in the 11th digit between a Dask worker and this process)."""
 
 SPAN_MARGIN_DAYS = 5.0
 """The span is the kernel's less this at each end: room for the planet grid's outer samples."""
+
+CACHE_KIND = "nbody"
+"""The disk cache's folder for integrated chunks (:mod:`esail.cache`): a chunk integrated once
+on a machine loads in milliseconds in every later process (Earth -> Icarus 2033-01-01: 29
+chunks, 2.5 s of integration on the 2-core machine of 2026-12-25)."""
 
 SOURCE_PREFIX = "N-body"
 KEPLER_PREFIX = "Kepler: "
@@ -254,6 +270,7 @@ class _Segment:
     y_end: np.ndarray
     seconds: float  # wall time of the integration
     n_rhs: int
+    cached: bool = False  # loaded from the disk cache (esail.cache), not integrated here
 
 
 class PerturbedEphemeris(ElementsBody):
@@ -342,6 +359,40 @@ class PerturbedEphemeris(ElementsBody):
     # Integration
 
     def _integrate(self, t0: float, y0: np.ndarray, t1: float) -> _Segment:
+        """The chunk from ``t0`` (state ``y0``) to ``t1``: from the disk cache
+        (:mod:`esail.cache`) when an earlier process integrated the same one, else integrated
+        and stored there."""
+        from .. import cache
+
+        name = self._cache_name(t0, y0, t1)
+        if name is not None:
+            started = time.perf_counter()
+            hit = cache.load(CACHE_KIND, name, lambda e: isinstance(e, _Segment) and e.t_end == t1)
+            if hit is not None:
+                return dataclasses.replace(hit, seconds=time.perf_counter() - started, cached=True)
+        segment = self._integrated(t0, y0, t1)
+        if name is not None:
+            cache.store(CACHE_KIND, name, segment)
+        return segment
+
+    def _cache_name(self, t0: float, y0: np.ndarray, t1: float) -> str | None:
+        """The chunk's cache entry: a hash of everything its integration depends on (None
+        when the kernel is not a file, whose contents the key could not name)."""
+        from .. import cache
+
+        try:
+            path = self.kernel.daf.file.name
+            info = os.stat(path)
+        except (AttributeError, OSError, TypeError):
+            return None
+        import scipy
+
+        return cache.key("nbody", _model_hash(), repr(self.elements), float(self.epoch_et), tuple(self.mu.tolist()),
+                         self.relativity, self.grid_days, RTOL, ATOL, SPAN_MARGIN_DAYS,
+                         os.path.abspath(path), info.st_size, info.st_mtime_ns, float(t0), float(t1),
+                         np.asarray(y0, dtype=float).tobytes().hex(), scipy.__version__, np.__version__)
+
+    def _integrated(self, t0: float, y0: np.ndarray, t1: float) -> _Segment:
         from scipy.integrate import solve_ivp
 
         started = time.perf_counter()
@@ -472,6 +523,16 @@ class PerturbedEphemeris(ElementsBody):
             errors.append(np.linalg.norm(a_interp - a_exact))
             sizes.append(np.linalg.norm(a_exact))
         return float(max(errors)), float(max(sizes))
+
+
+@lru_cache(maxsize=1)
+def _model_hash() -> str:
+    """A hash of this module's source: a chunk cached by other code (another right-hand side,
+    other tolerances) is another entry, with no version number to remember to bump."""
+    import hashlib
+
+    with open(__file__, "rb") as fh:
+        return hashlib.sha256(fh.read()).hexdigest()[:16]
 
 
 @lru_cache(maxsize=8)
