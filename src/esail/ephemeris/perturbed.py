@@ -44,7 +44,8 @@ a half.
 
 Disk cache. Each chunk, once integrated, is stored in esail's disk cache (:mod:`esail.cache`,
 ``~/.cache/esail/nbody`` unless ``ESAIL_CACHE_DIR`` says otherwise) under a hash of everything it
-depends on: this module's source, the elements and their epoch, the GMs, the relativity switch,
+depends on: the sources it reads (this module, ``frames``, ``units``, ``kepler``) and
+jplephem's version, the elements and their epoch, the GMs, the relativity switch,
 the planet grid, the tolerances, the kernel file (path, size, modification time), the chunk's
 ends and starting state, SciPy's and NumPy's versions. A later process reads it back instead of
 integrating: the same bits (``tests/test_cache.py``), in milliseconds (Earth -> Didymos
@@ -527,12 +528,22 @@ class PerturbedEphemeris(ElementsBody):
 
 @lru_cache(maxsize=1)
 def _model_hash() -> str:
-    """A hash of this module's source: a chunk cached by other code (another right-hand side,
-    other tolerances) is another entry, with no version number to remember to bump."""
+    """A hash of the sources an integration reads (this module, the frame rotation, the units,
+    the elements' conversion) and of jplephem's version: a chunk cached by other code (another
+    right-hand side, other tolerances or constants) is another entry, with no version number
+    to remember to bump."""
     import hashlib
 
-    with open(__file__, "rb") as fh:
-        return hashlib.sha256(fh.read()).hexdigest()[:16]
+    import jplephem
+
+    from .. import units
+    from . import frames, kepler
+
+    digest = hashlib.sha256(str(getattr(jplephem, "__version__", "")).encode())
+    for module in (__file__, frames.__file__, units.__file__, kepler.__file__):
+        with open(module, "rb") as fh:
+            digest.update(fh.read())
+    return digest.hexdigest()[:16]
 
 
 @lru_cache(maxsize=8)
