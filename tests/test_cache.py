@@ -90,3 +90,16 @@ def test_without_esail_cache_dir_the_cache_follows_xdg(tmp_path, monkeypatch):
     monkeypatch.delenv("ESAIL_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert cache.directory(CACHE_KIND) == tmp_path / "xdg" / "esail" / CACHE_KIND
+
+
+def test_no_home_directory_means_no_cache_not_an_error(monkeypatch):
+    from pathlib import Path
+
+    def nowhere(cls=None):
+        raise RuntimeError("Could not determine home directory.")
+
+    monkeypatch.delenv("ESAIL_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.setattr(Path, "home", classmethod(nowhere))
+    assert cache.directory(CACHE_KIND) is None
+    assert cache.load(CACHE_KIND, "x.pkl") is None

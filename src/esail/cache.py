@@ -36,15 +36,15 @@ def directory(kind: str) -> Path | None:
     value = os.environ.get("ESAIL_CACHE_DIR")
     if value is not None and value.strip().lower() in OFF:
         return None
-    if value:
-        root = Path(value).expanduser()
-    else:
-        xdg = os.environ.get("XDG_CACHE_HOME")
-        root = (Path(xdg) if xdg else Path.home() / ".cache") / "esail"
-    path = root / kind
     try:
+        if value:
+            root = Path(value).expanduser()
+        else:
+            xdg = os.environ.get("XDG_CACHE_HOME")
+            root = (Path(xdg) if xdg else Path.home() / ".cache") / "esail"
+        path = root / kind
         path.mkdir(parents=True, exist_ok=True)
-    except OSError:
+    except (OSError, RuntimeError):  # (RuntimeError: no home directory to be found)
         return None
     return path
 
