@@ -15,15 +15,21 @@ Prints four tables (not part of the test suite):
    a 10-year window (medians of ``--repeat`` runs).
 
     .venv/bin/python bench/perturbed.py [--kernel de421|de440] [--repeat 5] [--only accuracy,drift,interpolation,cost]
+
+The disk cache (esail.cache) is off here: every figure is an integration, never a cached
+chunk read back.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import statistics
 import time
 from pathlib import Path
+
+os.environ["ESAIL_CACHE_DIR"] = "off"  # (before esail reads it: see the docstring)
 
 import numpy as np
 
