@@ -65,7 +65,7 @@ def test_a_damaged_entry_is_recomputed_and_replaced(tmp_path, monkeypatch):
     last = _fresh()
     np.testing.assert_array_equal(_states(last), reference)
     assert [s.cached for s in last.segments] == [True, True]
-    assert not list((tmp_path / CACHE_KIND).glob(".tmp-*"))
+    assert not list((tmp_path / CACHE_KIND).glob(".*"))  # (no temporary file left)
 
 
 def test_an_unusable_cache_directory_is_no_error(tmp_path, monkeypatch):

@@ -11,7 +11,8 @@ Where: ``ESAIL_CACHE_DIR`` when set (``off``, ``0``, ``no`` or ``false`` switch 
 else ``$XDG_CACHE_HOME/esail``, else ``~/.cache/esail``. Deleting the directory is always safe.
 The cache never fails a solve: a directory that cannot be created or written, a file that
 cannot be read or does not hold what its key says is skipped (and recomputed); files are
-written to a temporary name and renamed, so a killed process leaves no half-written entry.
+written to a temporary name and renamed (:func:`esail.files.atomic_write_bytes`), so a killed
+process leaves no half-written entry.
 Entries are pickles read back only from this directory: point ``ESAIL_CACHE_DIR`` only at a
 directory you own.
 """
@@ -21,8 +22,9 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from pathlib import Path
+
+from .files import atomic_write_bytes
 
 FORMAT = 1
 """Bumped when what an entry holds changes: older entries are then never read."""
@@ -76,20 +78,11 @@ def store(kind: str, name: str, entry) -> bool:
     folder = directory(kind)
     if folder is None:
         return False
-    tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", dir=folder)
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(entry, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, folder / name)
-        return True
+        atomic_write_bytes(folder / name, pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL))
     except Exception:  # noqa: BLE001 - a full disk or a read-only directory: no cache, no error
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
         return False
+    return True
 
 
 __all__ = ["directory", "key", "load", "store"]

@@ -25,6 +25,7 @@ from . import notebook
 from ._version import __version__
 from .epochs import et_to_iso
 from .errors import InputError
+from .files import atomic_write, atomic_write_bytes, default_file_mode  # noqa: F401 (re-exported)
 from .jsonsafe import to_jsonable
 from .plotting import plotter
 from .units import AU_KM, JULIAN_YEAR_DAYS, TU_DAYS, TU_S, VU_KM_S
@@ -625,35 +626,6 @@ def _alive(pid: int) -> bool:
     except OSError:
         return True  # someone else's process
     return True
-
-
-def atomic_write(path: Path, text: str) -> None:
-    """Write text to path via a temporary file and a rename, so no reader sees half a file."""
-    atomic_write_bytes(path, text.encode("utf-8"))
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a hidden temporary file beside it and a rename. Render
-    first, then call this: the temporary file then lives only while the bytes are copied, so
-    a kill can hardly leave one behind (and never a 0-byte one from a slow render)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, default_file_mode())  # mkstemp's 0600 would hide results from the group
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def default_file_mode() -> int:
-    """The mode a plain open() would give a new file under the current umask."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
 
 
 def _check_header(data) -> None:
