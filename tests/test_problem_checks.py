@@ -85,3 +85,112 @@ def test_a_hyperbolic_state_is_refused_with_the_escape_speed(which):
         PointToPoint(**states)
     states[which] = [0.0, 1.41 if which == "v0" else -1.41, 0.0]  # just below escape: accepted
     PointToPoint(**states)
+
+
+# ------------------------------------------------------------------ the thrust cone's bound
+@settings(max_examples=200, deadline=None)
+@given(kappa=st.floats(0.0, 1.0), pitch=st.floats(0.0, math.pi / 2), clock=st.floats(-math.pi, math.pi),
+       r=st.floats(0.05, 40.0), cap=st.floats(1.0, 90.0), kind=st.sampled_from(["esail", "photon"]))
+def test_every_control_lies_in_the_sails_thrust_cone(kappa, pitch, clock, r, cap, kind):
+    """The premise of gravity_bound_tu: |a_perp| <= cone_tangent * a_r for every control."""
+    sail = ESail(0.7, alpha_max_deg=cap) if kind == "esail" else PhotonSail(0.7, alpha_max_deg=min(cap, 89.0))
+    a = sail.accel_from_angles(kappa, min(pitch, sail.alpha_max), clock, r)
+    assert a[0] >= 0.0
+    assert math.hypot(a[1], a[2]) <= sail.cone_tangent() * a[0] * (1.0 + 1e-12) + 1e-300
+
+
+def test_a_photon_sail_without_a_pitch_cap_has_no_cone():
+    assert PhotonSail(1.0).cone_tangent() is None
+
+
+def _random_flight(sail, seed: int, days: float = 3000.0, arcs: int = 60):
+    """States along a flight from the 1 AU circular orbit under random piecewise-constant
+    controls (throttle, pitch, clock), the sail's own thrust model and the Sun's gravity."""
+    from scipy.integrate import solve_ivp
+
+    from esail.dynamics import gravity, rtn_to_inertial
+
+    rng = np.random.default_rng(seed)
+    y = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    t_arc = days / TU_DAYS / arcs
+    out = [(0.0, y)]
+    for j in range(arcs):
+        kappa, pitch, clock = rng.uniform(0, 1), rng.uniform(0, sail.alpha_max), rng.uniform(-math.pi, math.pi)
+        if 0.5 * y[3:] @ y[3:] - 1 / np.linalg.norm(y[:3]) > -0.15:
+            # Near escape (a strong sail gets there within an arc): lean against the motion.
+            pitch, clock = min(math.atan(math.sqrt(2.0)), sail.alpha_max), math.pi
+
+        def rhs(_, s):
+            r, v = s[:3], s[3:]
+            a = rtn_to_inertial(sail.accel_from_angles(kappa, pitch, clock, float(np.linalg.norm(r))), r, v)
+            return np.concatenate([v, gravity(r) + a])
+
+        sol = solve_ivp(rhs, (0.0, t_arc), y, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True)
+        for tau in np.linspace(0.0, t_arc, 9)[1:]:
+            out.append((j * t_arc + tau, sol.sol(tau)))
+        y = sol.y[:, -1]
+        if np.linalg.norm(y[:3]) > 60.0 or 0.5 * y[3:] @ y[3:] - 1 / np.linalg.norm(y[:3]) > 0:
+            break  # (escaped: the bound concerns bound orbits' arrivals, and the test needs none)
+    return out
+
+
+@pytest.mark.parametrize("ac, seed", [(0.1, 1), (1.0, 2), (5.0, 3), (20.0, 4), (50.0, 5)])
+def test_angular_momentum_grows_no_faster_than_gravity_allows(ac, seed):
+    """Along any flight, H = |h| - k r r_dot obeys d(H^3)/dt <= 3 c, and H' = |h| + k r r_dot
+    obeys d(H'^3)/dt >= -3 c (c = k (1 + k^2) / 4): integrated here under random controls at
+    0.1 to 50 mm/s^2 (the bound is a_c-free, so a strong sail is where it would fail), checked
+    between every pair of samples."""
+    sail = ESail(ac)
+    k = sail.cone_tangent()
+    c = k * (1 + k * k) / 4
+    flight = _random_flight(sail, seed, days=3000.0 / max(1.0, ac) ** 0.5, arcs=120)
+    assert len(flight) > 20
+    t = np.array([f[0] for f in flight])
+    ys = np.array([f[1] for f in flight])
+    h = np.linalg.norm(np.cross(ys[:, :3], ys[:, 3:]), axis=1)
+    w = np.sum(ys[:, :3] * ys[:, 3:], axis=1)
+    up, down = h - k * w, h + k * w
+    # (the inequalities hold while H and H' stay positive: up to the first sample where either is not)
+    n = int(np.argmax((up <= 0) | (down <= 0))) if np.any((up <= 0) | (down <= 0)) else len(t)
+    assert n > 20
+    t, up, down = t[:n], up[:n], down[:n]
+    assert np.ptp(up) > 0.01  # (the controls did move h)
+    for i in range(len(t)):
+        later = slice(i + 1, None)
+        assert np.all(up[later] ** 3 - up[i] ** 3 <= 3 * c * (t[later] - t[i]) * (1 + 1e-9) + 1e-12)
+        assert np.all(down[later] ** 3 - down[i] ** 3 >= -3 * c * (t[later] - t[i]) * (1 + 1e-9) - 1e-12)
+
+
+def test_a_target_no_esail_reaches_in_time_is_refused_whatever_ac():
+    """Earth -> Uranus (E-sail, 5 mm/s^2): the torque bound allows 150 d, the cone 15 283 d, past
+    the default 7300-day bound: refused at once, as no --ac would help."""
+    from esail.problem import gravity_bound_tu
+
+    with pytest.raises(UnreachableError) as err:
+        Rendezvous("uranus", "2030-01-01", sail=ESail(5.0))
+    e = err.value
+    assert 15000.0 < e.min_days < 16000.0 and e.max_days == pytest.approx(7300.0)
+    assert e.ac_mm_s2_needed == math.inf
+    assert "whatever --ac" in str(e) and "--arrive flyby" in str(e)
+    # A shorter bound on a nearer target; a flyby (free arrival velocity) and an uncapped photon
+    # sail have no such bound.
+    with pytest.raises(UnreachableError, match="max_days"):
+        Rendezvous("jupiter", "2031-01-01", sail=ESail(10.0), max_days=1500)
+    Rendezvous("jupiter", "2031-01-01", sail=ESail(10.0), max_days=2100)
+    Rendezvous("uranus", "2030-01-01", sail=ESail(5.0), arrive="flyby")
+    Rendezvous("uranus", "2030-01-01", sail=PhotonSail(5.0))
+    p = Rendezvous("jupiter", "2031-01-01", sail=ESail(1.0))
+    # Below the flight times found: 3685.93 d (the study's case, 1 mm/s^2), 3615.76 d (2 mm/s^2).
+    assert 1900.0 < gravity_bound_tu(p) * TU_DAYS < 2000.0
+
+
+def test_the_cone_bound_lies_below_a_verified_flight():
+    """The bound against the solver: Earth -> Mercury 2030-01-01 at 2 mm/s^2 (E-sail) is one of
+    the grid's closest to its bound (353.0 d against 140.3 d); here Earth -> Mars, solved."""
+    import esail
+    from esail.problem import gravity_bound_tu
+
+    p = Rendezvous("mars", "2029-02-01", sail=ESail(1.0))
+    sol = esail.solve(p)
+    assert sol.verified
+    assert sol.tf_days > gravity_bound_tu(p) * TU_DAYS > 100.0

@@ -673,6 +673,60 @@ REACH_SAMPLES = 200
 """Arrival times at which :func:`check_reachable` evaluates the target's angular momentum."""
 
 
+def gravity_bound_tu(problem) -> float | None:
+    """A lower bound (TU) on every flight time of ``problem`` that no sail strength lowers, or
+    None where it does not apply (no thrust cone: :meth:`~esail.sail.SailModel.cone_tangent`;
+    an arrival whose velocity is free; a free departure epoch).
+
+    Why (canonical units, mu = 1): every attainable acceleration lies in a cone of half-angle
+    atan(k) about r_hat (the E-sail: k = 1/sqrt(8), a cone of 19.47 deg), so |d|h|/dt| <=
+    |r x a| <= k r a_r, and the radial equation gives r a_r = d(r r_dot)/dt + g with
+    g = 1/r - v^2. Hence H = |h| - k r r_dot can grow only as fast as gravity lets the
+    outward thrust be absorbed: dH/dt <= k g, and g = 1/r - r_dot^2 - h^2/r^2 is at most
+    (1 + k^2) / (4 H^2) (its largest value over r r_dot and then r). So d(H^3)/dt <= 3 c with
+    c = k (1 + k^2) / 4, and raising H from H_0 to H_f takes at least (H_f^3 - H_0^3) / (3 c),
+    however strong the sail; lowering H' = |h| + k r r_dot likewise. The arrival's H_f is
+    taken as its least over the target's osculating orbit (|h| - k e sqrt(a), the largest
+    r r_dot on a Kepler orbit being e sqrt(a)) at each of REACH_SAMPLES arrival times, so the
+    bound holds for any arrival phase; a departure excess of at most v moves H_0 by at most
+    (1 + k) |r_0| v. Earth -> Jupiter (E-sail): at least 1995 d, where 1 and 2 mm/s^2 take
+    3686 and 3616 d; Earth -> Uranus: at least 15 283 d. Every verified E-sail result of the
+    grid stores (95, 2026-12-25) lies at 2.1 times its bound or more (docs/problems.md).
+    """
+    k = problem.sail.cone_tangent()
+    if k is None or not problem.arrival_boundary.matches_velocity:
+        return None
+    if getattr(problem, "depart_offset_bounds", None) is not None:
+        return None
+    c = k * (1.0 + k * k) / 4.0
+    r0, v0 = problem.departure_state()
+    h0 = float(np.linalg.norm(np.cross(r0, v0)))
+    w0 = float(r0 @ v0)
+    from .units import VU_KM_S
+
+    slack = (1.0 + k) * float(np.linalg.norm(r0)) * problem.departure_boundary.max_speed_km_s / VU_KM_S
+    lo, hi = problem.tf_bounds
+    fixed = problem.tf_fixed
+    t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
+    rf, vf = problem.arrival_state(t)
+    rf, vf = np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))
+    h = np.linalg.norm(np.cross(rf, vf), axis=1)
+    dist = np.linalg.norm(rf, axis=1)
+    energy = 0.5 * np.sum(vf * vf, axis=1) - 1.0 / dist
+    if np.any(energy >= 0.0):
+        return None  # (an unbound arrival orbit: r r_dot has no largest value)
+    a = -0.5 / energy
+    e = np.linalg.norm(np.cross(vf, np.cross(rf, vf)) - rf / dist[:, None], axis=1)
+    swing = k * e * np.sqrt(a)
+    grow = float(np.min(h - swing)), h0 - k * w0 + slack
+    fall = h0 + k * w0 - slack, float(np.max(h + swing))
+    best = 0.0
+    for top, bottom in (grow, fall):
+        if top > bottom > 0.0:
+            best = max(best, (top ** 3 - bottom ** 3) / (3.0 * c))
+    return best
+
+
 def check_reachable(problem) -> None:
     """Refuse, before any solve, a problem no trajectory can solve within its flight-time bound.
 
@@ -684,6 +738,7 @@ def check_reachable(problem) -> None:
     target. Earth -> Mars at 0.01 mm/s^2 needs at least 32000 days (the tester's 7300-day case
     ran over 300 s before this check).
     """
+    check_gravity_bound(problem)
     tau = problem.sail.max_torque()
     if tau is None or not problem.arrival_boundary.matches_velocity:
         return  # (a flyby's arrival velocity, hence its angular momentum, is free)
@@ -724,6 +779,35 @@ def check_reachable(problem) -> None:
         + (f" (an earlier departure){problem.end_hint}." if clipped else "."),
         min_days=min_days, max_days=hi * TU_DAYS if fixed is None else fixed * TU_DAYS,
         ac_mm_s2_needed=ac_needed)
+
+
+def check_gravity_bound(problem) -> None:
+    """Refuse a problem whose flight-time bound is below :func:`gravity_bound_tu` (with 1 % to
+    spare): no sail strength reaches its target in time."""
+    bound = gravity_bound_tu(problem)
+    if bound is None:
+        return
+    fixed = problem.tf_fixed
+    hi = fixed if fixed is not None else problem.tf_bounds[1]
+    if hi >= 0.99 * bound:
+        return
+    from .errors import UnreachableError
+
+    min_days, max_days = bound * TU_DAYS, hi * TU_DAYS
+    if fixed is not None:
+        what = f"tf_days = {max_days:g}"
+    elif getattr(problem, "max_days", None) is not None:
+        what = f"max_days (--max-days) = {max_days:g}"
+    else:
+        what = f"the flight-time bound of {max_days:.0f} days (--max-days)"
+    cone = math.degrees(math.atan(problem.sail.cone_tangent()))
+    raise UnreachableError(
+        f"{what}: no trajectory reaches the target in time with any sail of this kind: its thrust "
+        f"leans at most {cone:.2f} deg from the Sun-sail line, so the orbit's angular momentum can "
+        f"change only as fast as gravity absorbs the outward thrust, which takes at least "
+        f"{min_days:.0f} days here whatever --ac (docs/problems.md, 'Refused before solving'); "
+        f"allow more than {min_days:.0f} days or choose another arrival (--arrive flyby).",
+        min_days=min_days, max_days=max_days, ac_mm_s2_needed=math.inf)
 
 
 SAIL_KEYS = ("sail", "ac_mm_s2", "throttle", "alpha_max_deg")

@@ -91,6 +91,13 @@ class SailModel(ABC):
     def kappa_bounds(self) -> tuple[float, float]:
         return (0.0, 1.0) if self.throttle == "free" else (1.0, 1.0)
 
+    def cone_tangent(self) -> float | None:
+        """tan of the half-angle of the cone about r_hat (the Sun-to-sail direction) that holds
+        every attainable acceleration, or None where the cone is a half-space (90 deg): then
+        |a_perp| <= cone_tangent * a_r whatever the control, the bound behind
+        :func:`esail.problem.gravity_bound_tu`."""
+        return None
+
     def max_torque(self) -> float | None:
         """The largest |r x a| (canonical, AU^2/TU^2) any attainable acceleration gives at any
         distance from the Sun, or None where that is unbounded. The angular momentum h then

@@ -178,6 +178,10 @@ class ESail(SailModel):
         clock = math.atan2(d[2], d[1]) if math.hypot(d[1], d[2]) > 1e-14 else 0.0
         return kappa, pitch, clock
 
+    def cone_tangent(self) -> float:
+        # 1/sqrt(8) with the pitch free (the cone of half-angle asin(1/3)), less with a cap.
+        return math.tan(self.cone_angle)
+
     def max_torque(self) -> float:
         # The thrust falls as 1/r, so r |a_perp| <= r max_transverse(r) is the same at every
         # distance: a_c r_E / 4 with the pitch free (the photon sail's grows as 1/r: no bound).

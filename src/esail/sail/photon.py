@@ -37,6 +37,10 @@ class PhotonSail(SailModel):
         p = np.asarray(pitch, dtype=float)
         return np.array([np.cos(p), np.sin(p) * np.cos(clock), np.sin(p) * np.sin(clock)])
 
+    def cone_tangent(self) -> float | None:
+        # The thrust lies along the sail normal, at most alpha_max from r_hat.
+        return math.tan(self.alpha_max) if self.alpha_max_deg < 90.0 else None
+
     def d_lower_bound_radial(self) -> float:
         return max(0.0, math.cos(self.alpha_max))
 
