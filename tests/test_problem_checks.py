@@ -194,3 +194,12 @@ def test_the_cone_bound_lies_below_a_verified_flight():
     sol = esail.solve(p)
     assert sol.verified
     assert sol.tf_days > gravity_bound_tu(p) * TU_DAYS > 100.0
+
+
+def test_a_sail_too_weak_and_too_coned_hears_of_its_torque_first():
+    """Earth -> Jupiter at 0.1 mm/s^2 within 1500 d fails both bounds (torque: about 17 600 d;
+    cone: 1995 d): the torque's message comes first, naming the --ac that passes it."""
+    with pytest.raises(UnreachableError) as err:
+        Rendezvous("jupiter", "2031-01-01", sail=ESail(0.1), max_days=1500)
+    assert err.value.ac_mm_s2_needed < math.inf and err.value.min_days > 15000.0
+    assert "largest torque" in str(err.value)

@@ -50,11 +50,12 @@ class EphemerisRangeError(InputError):
 
 class UnreachableError(InputError):
     """No trajectory can reach the target within the flight-time bound: the sail's largest
-    torque cannot change the orbit's angular momentum enough in time
+    torque cannot change the orbit's angular momentum enough in time, or its thrust cone lets
+    gravity absorb the outward thrust too slowly at any strength
     (:func:`esail.problem.check_reachable`).
 
     Attributes: ``min_days`` (no flight is shorter), ``max_days`` (the bound), ``ac_mm_s2_needed``
-    (no weaker sail reaches the target within ``max_days``).
+    (no weaker sail reaches the target within ``max_days``; ``inf`` where no sail of the kind does).
     """
 
     def __init__(self, message: str, min_days: float, max_days: float, ac_mm_s2_needed: float):

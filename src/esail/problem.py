@@ -728,7 +728,15 @@ def gravity_bound_tu(problem) -> float | None:
 
 
 def check_reachable(problem) -> None:
-    """Refuse, before any solve, a problem no trajectory can solve within its flight-time bound.
+    """Refuse, before any solve, a problem no trajectory can solve within its flight-time bound:
+    the sail's torque (:func:`check_torque_bound`: too weak a sail, whose message names the
+    --ac that would pass), then its thrust cone (:func:`check_gravity_bound`: no --ac helps)."""
+    check_torque_bound(problem)
+    check_gravity_bound(problem)
+
+
+def check_torque_bound(problem) -> None:
+    """Refuse a problem whose flight-time bound is too short for the sail's largest torque.
 
     Gravity exerts no torque, so the angular momentum h = r x v changes only through the sail:
     |dh/dt| = |r x a| <= tau, the sail's :meth:`~esail.sail.SailModel.max_torque` (the E-sail:
@@ -738,7 +746,6 @@ def check_reachable(problem) -> None:
     target. Earth -> Mars at 0.01 mm/s^2 needs at least 32000 days (the tester's 7300-day case
     ran over 300 s before this check).
     """
-    check_gravity_bound(problem)
     tau = problem.sail.max_torque()
     if tau is None or not problem.arrival_boundary.matches_velocity:
         return  # (a flyby's arrival velocity, hence its angular momentum, is free)
