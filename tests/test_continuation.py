@@ -149,6 +149,7 @@ def test_a_stage_at_the_flight_time_bound_ends_the_solve_with_the_reason():
     assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 450 days")
     assert "--max-days" in sol.solver_status and "--ac" in sol.solver_status
     assert sol.info["continuation_bound"]["bound_days"] == pytest.approx(450.0)
+    assert sol.info["continuation_bound"]["lower_bound_days"] is None  # (no cone: a photon sail)
     assert sol.tf_days >= continuation.BOUND_FRACTION * 450.0
     assert "candidates" not in sol.info  # the cold search did not run
     assert len(sol.info["continuation"]) == 1
@@ -164,6 +165,9 @@ def test_saturn_at_1_mm_s2_reports_the_flight_time_bound():
     sol = esail.solve(problem, max_time_s=120)
     assert not sol.converged
     assert sol.solver_status.startswith("no feasible rendezvous found within the flight-time bound of 7300 days")
+    # What is proved: no E-sail flight to Saturn is shorter than the thrust cone's bound.
+    assert 5000.0 < sol.info["continuation_bound"]["lower_bound_days"] < 5400.0
+    assert "not proved impossible" in sol.solver_status
     assert "candidates" not in sol.info  # no cold search
     stages = sol.info["continuation"]
     assert not stages[-1]["converged"] and stages[-1]["tf_days"] >= continuation.BOUND_FRACTION * 7300.0

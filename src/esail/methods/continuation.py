@@ -225,14 +225,21 @@ def _bound_limited(problem, sol, view, a_target: float, reached):
         fix = "the ephemeris ends then: depart earlier or use a larger --ac"
     else:
         fix = "allow more days (--max-days, up to the ephemeris's end) or use a larger --ac"
+    from ..problem import gravity_bound_tu
+
+    lower = gravity_bound_tu(problem)
+    proved = "" if not lower else (
+        f" (not proved impossible: no flight can be shorter than {lower * TU_DAYS:.0f} days, "
+        "the bound of the sail's thrust cone, docs/problems.md)")
     sol.converged = False
     sol.solver_status = (
         f"no feasible rendezvous found within the flight-time bound of {bound_days:.0f} days: "
         f"the continuation's phase-free transfer to {where} (the target's semi-major axis is "
         f"{a_target:.2f} AU) ran into the bound{before}, and a rendezvous takes at least as long "
-        f"as a transfer to the target's orbit; {fix}")
+        f"as a transfer to the target's orbit; {fix}{proved}")
     sol.info["continuation_bound"] = {"bound_days": bound_days, "stage_tf_days": sol.tf_days,
-                                      "stage": where, "target_sma_au": a_target}
+                                      "stage": where, "target_sma_au": a_target,
+                                      "lower_bound_days": None if lower is None else lower * TU_DAYS}
     return sol
 
 
