@@ -209,25 +209,3 @@ def test_a_failed_continuation_to_a_giant_planet_is_the_answer(monkeypatch, jupi
     assert continuation.applies(toutatis)
     with pytest.raises(AssertionError, match="the cold search ran"):
         esail.Direct()._solve(toutatis)
-
-
-def test_a_stage_on_another_source_starts_its_arrival_shift_afresh(jupiter):
-    """The next circle (or the target's orbit after the circles) places its point at the previous
-    arrival for a zero shift: the previous stage's shift, counted on another source, is not
-    carried (it started Earth -> Jupiter's stages with the target up to 0.9 rad away from the
-    spacecraft: 2248 iterations at 2 mm/s^2 against 1073 now, the same optima). The departure's
-    values are carried; on the same source the shift is too."""
-    from types import SimpleNamespace
-
-    from esail.methods.direct.warmstart import _carried_values
-
-    normal = np.array([0.0, 0.0, 1.0])
-    first = continuation.circle_stage(jupiter, 1.475, normal, 0.3, 5.0)
-    second = continuation.circle_stage(jupiter, 2.408, normal, 1.1, 11.0)
-    recorded = {"arrival": {"shift_tu": -3.318}, "departure": {"vinf_km_s": [0.0, 0.0, 0.0]}}
-    previous = SimpleNamespace(info={"boundaries": recorded}, problem=first)
-    carried = _carried_values(previous, second)
-    assert carried is not None and "arrival" not in carried
-    assert carried["departure"] == recorded["departure"]
-    assert second.arrival_boundary.variable_guess(carried.get("arrival")) == pytest.approx([0.0])
-    assert _carried_values(previous, first)["arrival"] == {"shift_tu": -3.318}

@@ -98,21 +98,15 @@ def _guess_from_solution(previous: Solution, n_seg: int | None, degree: int):
 
 def _carried_values(previous: Solution, problem) -> dict | None:
     """The boundary values of ``previous`` that mean the same in ``problem``: its departure
-    excess, and its arrival shift only when both arrive at the same source. On another source
-    (the continuation's next circle, or the target's orbit after the circles) the arrival's
-    variables start from their own guess: the stage places its source's point at the previous
-    arrival for a shift of zero (:func:`esail.methods.continuation.solve`), so a shift counted
-    on the old source would start the target that much away from the spacecraft. Until
-    2026-12-25 the point's own shift was carried there: Earth -> Jupiter 2031-01-01 at 2 mm/s^2
-    then took 2248 iterations (74 s) to 3615.76 d, now 1073 (21 s), every stage to the same
-    optimum; at 1 mm/s^2 1057 -> 785 iterations, 3685.93 d both. None: no values recorded (the
-    point's own variables are kept)."""
+    excess, and its arrival shift when both arrive at the same source (a continuation stage on
+    a circular orbit says nothing about where on the target's orbit to arrive). None: the
+    point's own variables are kept (as before boundaries had values: Earth -> Jupiter's
+    circle-to-orbit restart then takes the iterations it always took)."""
     values = dict(previous.info.get("boundaries") or {})
     if not values:
         return None
     from ...boundaries import source_key
 
     if source_key(previous.problem.arrival_boundary.source) != source_key(problem.arrival_boundary.source):
-        values.pop("arrival", None)
-        values.setdefault("departure", {})  # (non-empty: the arrival then starts from its own guess)
+        return None
     return values
