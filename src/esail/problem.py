@@ -29,7 +29,7 @@ from .epochs import et_to_iso, parse_epoch
 from .errors import InputError
 from .sail import ESail, SailModel, sail_from_dict
 from .sail.base import is_real
-from .units import DAY_S, TU_DAYS, TU_S, from_quantity, is_quantity, plain_numbers
+from .units import DAY_S, TU_DAYS, TU_S, VU_KM_S, from_quantity, is_quantity, plain_numbers
 
 DEFAULT_MAX_DAYS = 7300.0
 """Default upper bound on the flight time: 20 years (clipped to the ephemeris span)."""
@@ -673,7 +673,35 @@ REACH_SAMPLES = 200
 """Arrival times at which :func:`check_reachable` evaluates the target's angular momentum."""
 
 
-def gravity_bound_tu(problem) -> float | None:
+def _arrival_samples(problem):
+    """The arrival times both reachability bounds check (REACH_SAMPLES over the flight-time
+    bound, or the fixed flight time) and the arrival's states there, (n, 3) each."""
+    lo, hi = problem.tf_bounds
+    fixed = problem.tf_fixed
+    t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
+    rf, vf = problem.arrival_state(t)
+    return t, np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))
+
+
+def _bound_text(problem) -> str:
+    """The flight-time bound a refusal names, as the user set it (or the default, perhaps
+    clipped to the ephemeris's end)."""
+    hi, fixed = problem.tf_bounds[1], problem.tf_fixed
+    if fixed is not None:
+        return f"tf_days = {fixed * TU_DAYS:g}"
+    if getattr(problem, "max_days", None) is not None:
+        return f"max_days (--max-days) = {hi * TU_DAYS:g}"
+    return (f"the flight-time bound of {hi * TU_DAYS:.0f} days ("
+            + ("the ephemeris ends then" if _clipped(problem) else "the default") + "; --max-days)")
+
+
+def _clipped(problem) -> bool:
+    """The default flight-time bound, clipped to the ephemeris's end."""
+    return (problem.tf_fixed is None and getattr(problem, "max_days", None) is None
+            and problem.tf_bounds[1] * TU_DAYS < DEFAULT_MAX_DAYS - 1e-6)
+
+
+def gravity_bound_tu(problem, samples=None) -> float | None:
     """A lower bound (TU) on every flight time of ``problem`` that no sail strength lowers, or
     None where it does not apply (no thrust cone: :meth:`~esail.sail.SailModel.cone_tangent`;
     an arrival whose velocity is free; a free departure epoch).
@@ -702,14 +730,8 @@ def gravity_bound_tu(problem) -> float | None:
     r0, v0 = problem.departure_state()
     h0 = float(np.linalg.norm(np.cross(r0, v0)))
     w0 = float(r0 @ v0)
-    from .units import VU_KM_S
-
     slack = (1.0 + k) * float(np.linalg.norm(r0)) * problem.departure_boundary.max_speed_km_s / VU_KM_S
-    lo, hi = problem.tf_bounds
-    fixed = problem.tf_fixed
-    t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
-    rf, vf = problem.arrival_state(t)
-    rf, vf = np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))
+    _, rf, vf = samples or _arrival_samples(problem)
     h = np.linalg.norm(np.cross(rf, vf), axis=1)
     dist = np.linalg.norm(rf, axis=1)
     energy = 0.5 * np.sum(vf * vf, axis=1) - 1.0 / dist
@@ -731,11 +753,14 @@ def check_reachable(problem) -> None:
     """Refuse, before any solve, a problem no trajectory can solve within its flight-time bound:
     the sail's torque (:func:`check_torque_bound`: too weak a sail, whose message names the
     --ac that would pass), then its thrust cone (:func:`check_gravity_bound`: no --ac helps)."""
-    check_torque_bound(problem)
-    check_gravity_bound(problem)
+    sail = problem.sail
+    bounded = sail.max_torque() is not None or sail.cone_tangent() is not None
+    samples = _arrival_samples(problem) if bounded and problem.arrival_boundary.matches_velocity else None
+    check_torque_bound(problem, samples)
+    check_gravity_bound(problem, samples)
 
 
-def check_torque_bound(problem) -> None:
+def check_torque_bound(problem, samples=None) -> None:
     """Refuse a problem whose flight-time bound is too short for the sail's largest torque.
 
     Gravity exerts no torque, so the angular momentum h = r x v changes only through the sail:
@@ -751,14 +776,10 @@ def check_torque_bound(problem) -> None:
         return  # (a flyby's arrival velocity, hence its angular momentum, is free)
     r0, v0 = problem.departure_state()
     h0 = np.cross(r0, v0)
-    lo, hi = problem.tf_bounds
-    fixed = problem.tf_fixed
-    t = np.array([fixed]) if fixed is not None else np.linspace(lo, hi, REACH_SAMPLES)
-    rf, vf = problem.arrival_state(t)
-    dh = np.linalg.norm(np.cross(np.reshape(rf, (-1, 3)), np.reshape(vf, (-1, 3))) - h0, axis=1)
+    hi, fixed = problem.tf_bounds[1], problem.tf_fixed
+    t, rf, vf = samples or _arrival_samples(problem)
+    dh = np.linalg.norm(np.cross(rf, vf) - h0, axis=1)
     # A departure excess of at most v changes h by at most |r0| v at once.
-    from .units import VU_KM_S
-
     dh = np.maximum(dh - float(np.linalg.norm(r0)) * problem.departure_boundary.max_speed_km_s / VU_KM_S, 0.0)
     dh = np.broadcast_to(dh, t.shape)
     t_next = t if fixed is not None else np.append(t[1:], hi)
@@ -770,16 +791,9 @@ def check_torque_bound(problem) -> None:
     ac_needed = problem.sail.ac_mm_s2 * float(np.min(dh / (tau * t_next)))
     # The default bound clipped to the ephemeris's end: an earlier departure (or a longer
     # ephemeris, end_hint) allows more.
-    clipped = fixed is None and getattr(problem, "max_days", None) is None and hi * TU_DAYS < DEFAULT_MAX_DAYS - 1e-6
-    if fixed is not None:
-        bound = f"tf_days = {fixed * TU_DAYS:g}"
-    elif getattr(problem, "max_days", None) is not None:
-        bound = f"max_days (--max-days) = {hi * TU_DAYS:g}"
-    else:  # the default bound, perhaps clipped to the ephemeris: say which
-        bound = (f"the flight-time bound of {hi * TU_DAYS:.0f} days ("
-                 + ("the ephemeris ends then" if clipped else "the default") + "; --max-days)")
+    clipped = _clipped(problem)
     raise UnreachableError(
-        f"{bound}: no trajectory reaches the target in time with ac_mm_s2 (--ac) = "
+        f"{_bound_text(problem)}: no trajectory reaches the target in time with ac_mm_s2 (--ac) = "
         f"{problem.sail.ac_mm_s2:g}. Changing the orbit's angular momentum by {float(np.min(dh)):.3g} "
         f"AU^2/TU takes at least {min_days:.0f} days at the sail's largest torque; use --ac "
         f"{ac_needed:.3g} or more, or allow more than {min_days:.0f} days"
@@ -788,10 +802,10 @@ def check_torque_bound(problem) -> None:
         ac_mm_s2_needed=ac_needed)
 
 
-def check_gravity_bound(problem) -> None:
+def check_gravity_bound(problem, samples=None) -> None:
     """Refuse a problem whose flight-time bound is below :func:`gravity_bound_tu` (with 1 % to
     spare): no sail strength reaches its target in time."""
-    bound = gravity_bound_tu(problem)
+    bound = gravity_bound_tu(problem, samples)
     if bound is None:
         return
     fixed = problem.tf_fixed
@@ -801,15 +815,9 @@ def check_gravity_bound(problem) -> None:
     from .errors import UnreachableError
 
     min_days, max_days = bound * TU_DAYS, hi * TU_DAYS
-    if fixed is not None:
-        what = f"tf_days = {max_days:g}"
-    elif getattr(problem, "max_days", None) is not None:
-        what = f"max_days (--max-days) = {max_days:g}"
-    else:
-        what = f"the flight-time bound of {max_days:.0f} days (--max-days)"
     cone = math.degrees(math.atan(problem.sail.cone_tangent()))
     raise UnreachableError(
-        f"{what}: no trajectory reaches the target in time with any sail of this kind: its thrust "
+        f"{_bound_text(problem)}: no trajectory reaches the target in time with any sail of this kind: its thrust "
         f"leans at most {cone:.2f} deg from the Sun-sail line, so the orbit's angular momentum can "
         f"change only as fast as gravity absorbs the outward thrust, which takes at least "
         f"{min_days:.0f} days here whatever --ac (docs/problems.md, 'Refused before solving'); "
