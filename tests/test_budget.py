@@ -185,15 +185,47 @@ def test_helpers_fork_only_with_a_spare_cpu_unless_told(monkeypatch):
         pytest.skip("helpers need fork and two CPUs")
     cpus = os.cpu_count()
     monkeypatch.delenv("ESAIL_HELPERS", raising=False)
-    monkeypatch.setattr(os, "getloadavg", lambda: (cpus - 0.5, 0.0, 0.0))
+    monkeypatch.setattr(helpers, "spare_cpus", lambda: 0.2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.0, 0.0, 0.0))  # a free CPU by the load average
     assert not helpers.allowed() and helpers.allowed(force=True)
+    monkeypatch.setattr(helpers, "spare_cpus", lambda: 0.9)
+    monkeypatch.setattr(os, "getloadavg", lambda: (cpus + 3.0, 0.0, 0.0))  # none by it
+    assert helpers.allowed()
+    # Where the idle CPUs cannot be measured, the 1-minute load average decides.
+    monkeypatch.setattr(helpers, "spare_cpus", lambda: None)
+    assert not helpers.allowed()
     monkeypatch.setattr(os, "getloadavg", lambda: (0.3, 0.0, 0.0))
     assert helpers.allowed()
     monkeypatch.setenv("ESAIL_HELPERS", "off")
     assert not helpers.allowed() and not helpers.allowed(force=True)
     monkeypatch.setenv("ESAIL_HELPERS", "on")
-    monkeypatch.setattr(os, "getloadavg", lambda: (cpus + 3.0, 0.0, 0.0))
+    monkeypatch.setattr(helpers, "spare_cpus", lambda: 0.0)
     assert helpers.allowed()
+
+
+def test_spare_cpus_counts_idle_cpus_beside_this_process(monkeypatch):
+    # /proc/stat's jiffies since the module's import (the command's start-up): this process
+    # busy on one CPU, the others idle -> cpus - 1 spare; every CPU busy -> none. The load
+    # average (a minute's mean) would still count the user's previous command.
+    from esail import helpers
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+
+    def clock(t, idle, total, own):
+        monkeypatch.setattr(helpers, "_cpu_jiffies", lambda: (t, idle, total, own))
+
+    monkeypatch.setattr(helpers, "_AT_IMPORT", (100.0, 1000, 4000, 2.0))
+    clock(100.5, 1000 + 150, 4000 + 200, 2.5)   # 0.5 s: 3 of 4 CPUs idle, this process on one
+    assert helpers.spare_cpus() == pytest.approx(3.0)
+    clock(100.5, 1000, 4000 + 200, 2.5)         # no CPU idle
+    assert helpers.spare_cpus() == pytest.approx(0.0)
+    # Long after the import (a notebook): a fresh sample, asleep, so its own CPU counts idle.
+    samples = iter([(200.0, 5000, 8000, 3.0), (200.05, 5000 + 15, 8000 + 20, 3.0)])
+    monkeypatch.setattr(helpers, "_cpu_jiffies", lambda: next(samples))
+    monkeypatch.setattr(helpers.time, "sleep", lambda s: None)
+    assert helpers.spare_cpus() == pytest.approx(2.0)
+    monkeypatch.setattr(helpers, "_cpu_jiffies", lambda: None)  # no /proc/stat
+    assert helpers.spare_cpus() is None
 
 
 def test_a_stage_share_stops_that_stage_only():

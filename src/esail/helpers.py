@@ -8,15 +8,69 @@ busy Python thread). Why only with a spare CPU: a forked helper shares its paren
 share, so on a saturated machine it only adds work (fork, copy-on-write pages): Earth -> Mars
 in-process on a 2-core machine at load 4, 1.9-2.5 s with the helper against 1.2-2.0 s
 without. ``ESAIL_HELPERS`` overrides: ``on`` (always, where ``fork`` exists), ``off`` (never),
-``auto`` (the default: when the 1-minute load average leaves a CPU free). The results are the
-same either way: the same functions run on the same inputs.
+``auto`` (the default: when a CPU is idle now, :func:`spare_cpus`). The results are the same
+either way: the same functions run on the same inputs.
 """
 
 from __future__ import annotations
 
 import os
+import time
 
 MODES = ("auto", "on", "off")
+
+SPARE_CPU = 0.5
+"""Idle CPUs (:func:`spare_cpus`) from which a helper is forked in ``auto`` mode."""
+
+SAMPLE_S = 0.05
+"""The shortest interval :func:`spare_cpus` measures over (it sleeps to make one up)."""
+
+RECENT_S = 5.0
+"""How long the interval since this module's import stays the measure: a command decides
+within its start-up; a notebook, minutes later, gets a fresh SAMPLE_S sample."""
+
+
+def _cpu_jiffies() -> tuple[float, int, int, float] | None:
+    """(monotonic time, idle and iowait jiffies, all jiffies, this process's CPU time) summed
+    over the CPUs, from Linux's ``/proc/stat``; None where there is none."""
+    try:
+        with open("/proc/stat", "rb") as stat:
+            fields = stat.readline().split()
+        if fields[0] != b"cpu":
+            return None
+        ticks = [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal
+    except (OSError, IndexError, ValueError):
+        return None
+    return time.monotonic(), ticks[3] + ticks[4], sum(ticks), time.process_time()
+
+
+_AT_IMPORT = _cpu_jiffies()
+
+
+def spare_cpus() -> float | None:
+    """How many CPUs were left over, on average, beside this process running on one: the idle
+    CPUs plus this process's own use, minus one, since this module was imported (a command's
+    own start-up, when that was under RECENT_S ago and at least SAMPLE_S long), else over a
+    fresh SAMPLE_S sample (asleep: its CPU counted idle); None without ``/proc/stat``.
+
+    Why not the load average: it is a one-minute mean, so the user's own previous command
+    keeps it near one CPU for a minute after it ended, and a command run right after another
+    found no CPU free and ran without helpers (Earth -> Mars 2029-02-01 with figures, 2-core
+    machine, idle but for the benchmark at load 1.3: 5.95 s without them, 3.47 s with;
+    ``bench/user_path.py``, 2026-12-25)."""
+    start = _AT_IMPORT
+    now = _cpu_jiffies()
+    if start is None or now is None:
+        return None
+    if now[0] - start[0] > RECENT_S or now[0] - start[0] < SAMPLE_S:
+        start = now
+        time.sleep(SAMPLE_S)
+        now = _cpu_jiffies()
+    if now is None or now[2] <= start[2]:
+        return None
+    idle = (os.cpu_count() or 1) * (now[1] - start[1]) / (now[2] - start[2])
+    own = (now[3] - start[3]) / max(now[0] - start[0], 1e-9)
+    return idle + own - 1.0
 
 
 def mode() -> str:
@@ -27,7 +81,8 @@ def mode() -> str:
 
 def allowed(force: bool = False) -> bool:
     """Whether to fork helpers now: ``fork`` exists, two CPUs or more, and (unless ``force``
-    or ``ESAIL_HELPERS=on``) a CPU left free by the load average; never with ``off``."""
+    or ``ESAIL_HELPERS=on``) a CPU idle (:func:`spare_cpus`; where it cannot tell, the
+    1-minute load average leaving one free); never with ``off``."""
     import multiprocessing
 
     m = mode()
@@ -36,6 +91,9 @@ def allowed(force: bool = False) -> bool:
         return False
     if force or m == "on":
         return True
+    spare = spare_cpus()
+    if spare is not None:
+        return spare >= SPARE_CPU
     try:
         return os.getloadavg()[0] <= cpus - 1
     except OSError:  # no load average on this platform

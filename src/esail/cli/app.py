@@ -12,6 +12,7 @@ from typing import Optional, Tuple
 
 import typer
 
+from .. import helpers  # noqa: F401  (imported first: its import starts the measure of idle CPUs)
 from .._version import __version__
 from ..budget import DEFAULT_MAX_TIME_S
 from ..defaults import DEFAULT_METHOD  # not esail.methods: that imports NumPy and every method
