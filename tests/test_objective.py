@@ -38,3 +38,28 @@ def test_an_impactor_starts_from_the_minimum_time_flyby_and_beats_its_speed():
     # the impactor's arrival speed is at least that of any feasible flyby, the fastest one's too
     assert speed >= fast.info["boundaries"]["arrival"]["vinf_speed_km_s"] - 1e-6
     assert speed == pytest.approx(18.895, abs=0.5)  # km/s
+
+
+def test_the_guesses_that_rival_a_verified_answer_have_an_iteration_cap():
+    # Earth -> Venus 2028-03-15 (E-sail 1 always on, at most 450 d): the warm answer verified
+    # in 7 s at 415.06 d, inside the bound, and the guesses without a cap ran 100 s to the
+    # budget and changed nothing (with it: 31 s, the same answer). Without a verified answer
+    # they keep the method's own cap.
+    from types import SimpleNamespace as NS
+
+    problem = Rendezvous("venus", "2028-03-15", ESail(1.0, throttle="on"), arrive="flyby",
+                         objective="max-vinf", max_days=450)
+    caps = []
+
+    def answer(verified, tf_days):
+        return NS(converged=True, verified=verified, tf_days=tf_days, tf=tf_days / esail.units.TU_DAYS,
+                  iterations=10, info={}, rank=(0 if verified else 2, 0.0))
+
+    for warm_verified in (True, False):
+        fast = NS(solve=lambda p: answer(True, 414.0))
+        direct = NS(segments=30, solve_from_solution=lambda p, s, stall_iter: answer(warm_verified, 415.0),
+                    refine=lambda p, s: s)
+        cold = NS(solve_guesses=lambda p, max_iter=None: caps.append(max_iter) or answer(False, 300.0))
+        sol = objective.solve(fast, direct, problem, cold=cold)
+        assert sol.tf_days == 415.0  # the warm answer outranks the unverified guess
+    assert caps == [objective.GUESS_MAX_ITER, None]

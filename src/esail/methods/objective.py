@@ -28,6 +28,14 @@ start alone): Earth -> Mars 2029-02-01 within 650 d, 13.19 km/s at 650 d -> 12.6
 d; Venus 2029-06-01 within 450 d, 14.22 km/s at 354 d -> 14.15 km/s at 352 d; Didymos
 2031-01-01 within 700 d, 33.21 km/s at the bound both ways."""
 
+GUESS_MAX_ITER = 400
+"""Once the warm answer verified, the direct method's own guesses are rivals to it: each runs
+at most this many IPOPT iterations (their mesh refinement its own). The guesses that gave the
+better answers (2026-12-25: Earth -> Mars 2029-02-01 within 650 d, 13.19 km/s against the warm
+12.63; Venus 2029-06-01 within 450 d) converged in 70 to 233 iterations; on Earth -> Venus
+2028-03-15 (E-sail 1 mm/s^2 always on, within 450 d) the three guesses ran 100 s, to the
+110 s budget, after a verified warm answer in 7 s, and changed nothing."""
+
 WARM_STALL_ITER = 300
 """Iterations per barrier setting of the warm start from the minimum-time flyby
 (:meth:`esail.methods.direct.Direct.solve_from_solution`'s ``stall_iter``)."""
@@ -66,7 +74,8 @@ def solve(min_time_method, direct, problem, cold=None):
     if run.expired() and best is not None:
         return _done(best, tried)
     run.stage("max-vinf: the direct method's own guesses")
-    other = (cold or direct).solve_guesses(problem)
+    rivals = best is not None and best.verified  # (the guesses only rival a verified answer)
+    other = (cold or direct).solve_guesses(problem, max_iter=GUESS_MAX_ITER if rivals else None)
     tried.append({"stage": "the direct method's guesses", "converged": other.converged,
                   "verified": other.verified, "tf_days": other.tf_days})
     if best is None or other.rank < best.rank:

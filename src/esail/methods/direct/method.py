@@ -138,16 +138,18 @@ class Direct:
                     return sol  # (is_final: the cold search below is no way round it there)
         return self.solve_guesses(problem)
 
-    def solve_guesses(self, problem) -> Solution:
+    def solve_guesses(self, problem, max_iter: int | None = None) -> Solution:
         """The candidate search alone: the cubic guesses of a few revolution counts, the best
-        refined until it verifies (:meth:`solve` without its continuation path)."""
+        refined until it verifies (:meth:`solve` without its continuation path). ``max_iter``:
+        each guess's IPOPT iteration cap, when lower than the method's (a refinement keeps the
+        method's)."""
         sail = problem.sail
         cands = guesses.candidates(problem, sail.ac, count=self.candidates)
         if self.revs is not None:
             cands = [c for c in cands if c.revs == self.revs] or [self._forced(problem, sail)]
         tried = []
         sols = []
-        iter_cap = self.max_iter
+        iter_cap = min(self.max_iter, max_iter or self.max_iter)
         run = budget.current()
         for i, cand in enumerate(cands):
             if sols and run.expired():
@@ -163,7 +165,7 @@ class Direct:
                 # Neighbouring revolution counts are checked, not chased: a wrong count that
                 # needs many times the iterations of the natural one is a far worse optimum.
                 # (An iteration budget, not a time limit: results must not depend on the load.)
-                iter_cap = min(self.max_iter, max(60, 2 * sol.iterations))
+                iter_cap = min(iter_cap, max(60, 2 * sol.iterations))
             sols.append(sol)
         refined = []
         best = self._refine_best(problem, sols, refined)
