@@ -261,14 +261,14 @@ class Hybrid:
     def _far_target(self, problem) -> Solution:
         """The continuation path. For an always-on sail whose own continuation fails, the
         free-throttle continuation and the throttle homotopy from it (Earth -> Psyche 2028,
-        E-sail 2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses
-        after 85 s more; the free throttle verifies in 12 s), the cold guesses last unless the
-        homotopy stopped short (E-sail only). For the photon sail the always-on continuation stays first:
-        run first, the homotopy landed on longer flights where it verifies (2 mm/s^2: Ceres
-        2029 1444 d against 1116 d, Mars 2029 422 d against 382 d). For the E-sail it is
-        skipped: its circular-orbit stages failed at every always-on case measured (Psyche,
-        Lutetia, Dionysus 2032: 20-51 s each; the grid's E-sail cases verified always on by
-        this path came from the cold guesses after it)."""
+        E-sail 2 mm/s^2: the always-on continuation failed after 12 s and the cold guesses after
+        85 s more; the free throttle verifies in 12 s), the cold guesses last (where the
+        E-sail's homotopy stopped short, within ``STOPPED_SHORT_SHARE``). For the photon sail
+        the always-on continuation stays first: run first, the homotopy landed on longer flights
+        where it verifies (2 mm/s^2: Ceres 2029 1444 d against 1116 d, Mars 2029 422 d against
+        382 d). For the E-sail it is skipped: its circular-orbit stages failed at every
+        always-on case measured (Psyche, Lutetia, Dionysus 2032: 20-51 s each; the grid's E-sail
+        cases verified always on by this path came from the cold guesses after it)."""
         from . import continuation
 
         cold = self._cold_direct()
@@ -289,12 +289,17 @@ class Hybrid:
             other = throttle.solve(self.direct, problem, free)
             if sol is None or _better(other, sol) or not other.converged:
                 sol = other
-        # The cold guesses never solved an always-on E-sail case the homotopy stopped short on
-        # (Psyche, Lutetia, Vesta, Pallas at 2 mm/s^2: 30-90 s each, Infeasible_Problem_Detected).
-        stop = sol is not None and isinstance(problem.sail, ESail) and _stopped_short(sol)
-        if sol is not None and (sol.verified or stop or run.expired()
-                                or continuation.is_final(problem, sol)):
+        if sol is not None and (sol.verified or run.expired() or continuation.is_final(problem, sol)):
             return sol
+        if sol is not None and isinstance(problem.sail, ESail) and _stopped_short(sol):
+            if run.past(STOPPED_SHORT_SHARE):
+                return sol
+            # The homotopy stopped short: the cold guesses within a share of the budget, and
+            # the stopped-short answer (its reason) unless they verify (STOPPED_SHORT_SHARE).
+            run.stage("hybrid: the direct method's own guesses, always on")
+            with run.share(STOPPED_SHORT_SHARE, "the always-on guesses"):
+                other = cold.solve_guesses(problem)
+            return other if other.verified else sol
         other = cold.solve_guesses(problem)
         return other if sol is None or _better(other, sol) else sol
 
@@ -507,6 +512,18 @@ def _ran_off(result) -> bool:
     if not guess > 0.0:
         return False
     return max(sweep / guess, guess / max(sweep, 1e-12)) > RAN_OFF_SWEEP
+
+
+STOPPED_SHORT_SHARE = 0.85
+"""The share of the budget up to which the direct method's own guesses run after the
+always-on E-sail's throttle homotopy stopped short (``Hybrid._far_target``); their answer
+replaces the stopped-short one only if it verifies, so that the reason stays. Earth ->
+Dionysus 2032-01-13 (2 mm/s^2 always on, 2026-12-25): the free-throttle continuation's 713.3
+d optimum took the floor to 0.75 only (731.3 d), while the first cold guess verifies 654.67 d
+in 344 iterations (the grid's 2032-01-03 case took that path after a failed continuation:
+654.75 d). Where the guesses fail (Psyche, Lutetia, Vesta, Pallas at 2 mm/s^2: 30-90 s each,
+Infeasible_Problem_Detected, measured before this rule) the share keeps them from turning the
+reason into "gave up"."""
 
 
 def _better(a: Solution, b: Solution) -> bool:
