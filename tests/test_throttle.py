@@ -117,3 +117,46 @@ def test_a_failed_continuation_stage_is_not_taken_for_the_answer(monkeypatch):
     assert continuation.applies(problem)
     with budget.solving():
         assert direct_mod.Direct()._solve(problem) is guesses_answer
+
+
+def test_a_stopped_short_esail_homotopy_is_followed_by_the_guesses_kept_only_if_verified(monkeypatch):
+    # Earth -> Dionysus 2032-01-13, E-sail 2 mm/s^2 always on: the homotopy from the 713.3 d
+    # free-throttle optimum stopped at 0.75, and the first cold guess verifies 654.67 d. The
+    # guesses' answer replaces the stopped-short one only if it verifies (the reason stays).
+    from types import SimpleNamespace
+
+    from esail.methods import continuation
+    from esail.methods import direct as direct_mod
+    from esail.methods import hybrid
+
+    problem = Rendezvous("dionysus", depart="2032-01-13", sail=ESail(2.0, throttle="on"))
+    assert continuation.applies(problem) and not continuation.is_final(problem, SimpleNamespace(info={}))
+    free = SimpleNamespace(converged=True, problem=None)
+
+    def free_continuation(method, p):
+        free.problem = p  # the free-throttle view the hybrid built
+        return free
+
+    short = SimpleNamespace(verified=False, converged=False, info={}, rank=(3, 1.0),
+                            solver_status=throttle.STOPPED_SHORT + ": a floor on the throttle ...")
+    monkeypatch.setattr(continuation, "solve", free_continuation)
+    monkeypatch.setattr(throttle, "solve", lambda method, p, start: short)
+    for verified in (True, False):
+        answer = SimpleNamespace(verified=verified, converged=verified, info={}, rank=(0 if verified else 3, 0.5))
+        calls = []
+        monkeypatch.setattr(direct_mod.Direct, "solve_guesses",
+                            lambda self, p, max_iter=None: calls.append(p) or answer)
+        with budget.solving(max_time_s=110):
+            sol = hybrid.Hybrid()._far_target(problem)
+        assert calls == [problem]
+        assert sol is (answer if verified else short)
+
+
+@pytest.mark.slow
+def test_always_on_esail_at_dionysus_2032_verifies_from_the_guesses():
+    # The real case of the test above (2026-12-25: 654.67 d in 60 s on the grid).
+    problem = Rendezvous("dionysus", depart="2032-01-13", sail=ESail(2.0, throttle="on"))
+    sol = esail.solve(problem, max_time_s=120)
+    assert sol.verified and sol.converged, sol.solver_status
+    assert sol.tf_days < 713.3  # shorter than the free-throttle optimum the homotopy started from
+    assert sol.tf_days == pytest.approx(654.67, rel=0.01)

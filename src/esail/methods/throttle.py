@@ -46,8 +46,10 @@ stages measured took at most 35 iterations."""
 
 STOPPED_SHORT = "no feasible always-on trajectory found"
 """How the status of a homotopy that stopped short of floor 1 begins (the CLI prints such a
-status as the reason). Not a proof: the hybrid then skips only its cold guesses, which had
-never solved such a case (each ended Infeasible_Problem_Detected, 30-90 s)."""
+status as the reason). Not a proof: the hybrid then runs the direct method's own guesses
+within a share of the budget and keeps this answer unless they verify
+(``hybrid.STOPPED_SHORT_SHARE``: they solved Earth -> Dionysus 2032, not Psyche, Lutetia,
+Vesta or Pallas at 2 mm/s^2)."""
 
 
 @dataclass(frozen=True)
