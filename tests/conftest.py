@@ -43,3 +43,22 @@ import tempfile
 
 os.environ["ESAIL_CACHE_DIR"] = tempfile.mkdtemp(prefix="esail-test-cache-")
 atexit.register(shutil.rmtree, os.environ["ESAIL_CACHE_DIR"], True)
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture
+def default_sigint():
+    """Python's own SIGINT handler for the test, whatever the suite was started with: a command
+    started with ``&`` from a script (a non-interactive shell) inherits SIGINT ignored, which
+    ``esail.budget`` and the Dask runner then rightly restore, and tests asserting that the
+    default handler is back saw SIG_IGN (a fresh clone's ``make test`` run that way,
+    2026-12-25)."""
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)

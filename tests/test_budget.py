@@ -39,7 +39,7 @@ def test_spent_budget_gives_up_with_a_reason(mars):
     assert sol.iterations <= 1
 
 
-def test_ctrl_c_inside_ipopt_raises_instead_of_carrying_on(mars):
+def test_ctrl_c_inside_ipopt_raises_instead_of_carrying_on(mars, default_sigint):
     """CasADi turns SIGINT into a failed IPOPT solve; the hybrid used to carry on to its
     fallback and return another answer. Now the solve raises KeyboardInterrupt."""
     sent = []

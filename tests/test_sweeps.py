@@ -269,7 +269,7 @@ def test_solution_rank_orders_verified_optima_first():
         (True, True, 4.0), (True, True, 5.0), (False, True, 3.0), (True, False, 2.0), (False, False, 1.0)]
 
 
-def test_local_cluster_workers_ignore_a_terminal_ctrl_c():
+def test_local_cluster_workers_ignore_a_terminal_ctrl_c(default_sigint):
     # A terminal's Ctrl-C reaches the whole process group: the workers must leave it to this
     # process (which stops the run, exit 130, and closes the cluster) instead of each printing
     # a KeyboardInterrupt traceback.
