@@ -105,8 +105,27 @@ def rendezvous_cases(step_months: int, seed: int | None = None) -> list[dict]:
                     "--throttle", throttle]
             if kind != "esail":
                 args += ["--sail", kind]
-            cases.append({"name": name, "args": args, "expect": "solve"})
+            expect = "bound" if beyond_bound(target, ac, kind) else "solve"
+            cases.append({"name": name, "args": args, "expect": expect})
     return cases
+
+
+# Rendezvous the default flight-time bound (7300 d) cannot hold, measured with a longer
+# ephemeris (2026-12-25, DE440 for Earth, Saturn from its J2000 mean elements, two-body,
+# --max-days 12000; the commands are in docs/robustness.md): the phase-free transfer to
+# Saturn's orbit takes 8552 d with the E-sail at 2 mm/s^2 free throttle (its 8.64 AU circle
+# already 7745 d) and 9834 d (verified) with the photon sail at 1 mm/s^2 free throttle; a
+# rendezvous takes at least as long as a transfer to the target's orbit, and a free throttle at
+# the largest a_c contains every smaller a_c and the always-on sail. Local optima, not a proof:
+# such a case is correct when it is refused, reported as beyond the bound ("no feasible
+# rendezvous found within the flight-time bound"), or verified (which would beat the oracle).
+BEYOND_BOUND = {"saturn": {"esail": 2.0, "photon": 1.0}}
+
+
+def beyond_bound(target: str, ac: float, kind: str) -> bool:
+    """Whether the rendezvous to ``target`` with this sail is known to need more than the
+    default flight-time bound (BEYOND_BOUND: the largest a_c measured so, per sail kind)."""
+    return ac <= BEYOND_BOUND.get(target, {}).get(kind, 0.0)
 
 
 # The mission kinds (issue 13) over a subset: each family's targets meet two departure years of
@@ -259,6 +278,18 @@ def classify(rc: int, stdout: str, stderr: str) -> tuple[str, str]:
     return "crash", f"exit {rc}: {last}"
 
 
+BOUND_REPORT = "no feasible rendezvous found within the flight-time bound"
+
+
+def is_correct(expect: str, cls: str, message: str) -> bool:
+    """A case's outcome against what it should give: ``solve`` verified, ``refuse`` refused,
+    ``either`` one of the two, ``bound`` (BEYOND_BOUND) refused, verified, or reported as
+    beyond the flight-time bound (exit 1 with that reason, also as a time budget's best attempt)."""
+    if expect == "bound":
+        return cls in ("verified", "refused") or (cls in ("not-converged", "gave-up") and BOUND_REPORT in message)
+    return (cls == "verified" and expect in ("solve", "either")) or (cls == "refused" and expect in ("refuse", "either"))
+
+
 def run_case(case: dict, max_time: float, workdir: str, via: str = "cli") -> dict:
     args = list(case.get("args", []))
     if "problem" in case:
@@ -289,7 +320,7 @@ def run_case(case: dict, max_time: float, workdir: str, via: str = "cli") -> dic
         wall, cls, message, tf, stages = (time.perf_counter() - t0, "timeout",
                                           f"killed after {max_time + 60:g} s", None, None)
     expect = case["expect"]
-    correct = (cls == "verified" and expect in ("solve", "either")) or (cls == "refused" and expect in ("refuse", "either"))
+    correct = is_correct(expect, cls, message)
     return {"name": case["name"], "class": cls, "message": message[:300], "wall_s": wall,
             "tf_days": tf, "expect": expect, "correct": int(correct),
             "command": " ".join(cmd[2:]) if cmd[:2] == ESAIL else "api " + " ".join(cmd[3:]),
@@ -338,9 +369,13 @@ def report(rows: list[dict]) -> None:
     if should_solve:
         print(f"verified: {ok} of {len(should_solve)} posed cases ({100.0 * ok / len(should_solve):.1f} %); "
               f"{len(refused)} refused as unsolvable with a reason")
-    special = [r for r in rows if r["expect"] != "solve"]
+    special = [r for r in rows if r["expect"] not in ("solve", "bound")]
     if special:
         print(f"expected refusals / either: {sum(r['correct'] for r in special)} of {len(special)} handled")
+    beyond = [r for r in rows if r["expect"] == "bound"]
+    if beyond:
+        print(f"beyond the flight-time bound (BEYOND_BOUND): {sum(r['correct'] for r in beyond)} of "
+              f"{len(beyond)} refused or reported as such")
     if rows:
         print(f"wall time per case (s): {wall_summary(r['wall_s'] for r in rows)}")
     bad = [r for r in rows if not r["correct"]]
@@ -463,7 +498,12 @@ def main() -> None:
                       f"{r['name']}" + (f": {r['message'][:120]}" if r["class"] != "verified" else ""), flush=True)
     cols = ("name", "class", "message", "wall_s", "tf_days", "expect", "correct", "command")
     rows = [dict(zip(cols, row)) for row in db.execute(f"SELECT {', '.join(cols)} FROM results")]
-    report([r for r in rows if r["name"] in names])
+    # Judged by today's expectations (a store written before BEYOND_BOUND holds "solve").
+    expects = {c["name"]: c["expect"] for c in cases}
+    rows = [{**r, "expect": expects[r["name"]],
+             "correct": int(is_correct(expects[r["name"]], r["class"], r["message"] or ""))}
+            for r in rows if r["name"] in names]
+    report(rows)
 
 
 if __name__ == "__main__":
