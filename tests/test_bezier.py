@@ -106,6 +106,34 @@ def test_flight_time_estimate_reproduces_the_study_earth_mars_value():
     assert guess.flight_time_estimate(r0, v0, rf, vf, 0.1686) == pytest.approx(8.74, abs=0.01)
 
 
+def test_mean_rate_inward_averages_the_mean_motion_over_the_semi_major_axis():
+    """Inward, the natural sweep's rate is the mean of a^-3/2 over a falling linearly from the
+    departure's orbit to the arrival's; outward it stays the mean of the two ends' rates."""
+    r0, v0 = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    af = 0.387
+    rf, vf = np.array([0.0, af, 0.0]), np.array([-af ** -0.5, 0.0, 0.0])
+    assert guess._mean_rate(r0, v0, rf, vf) == pytest.approx(2.0 * (af ** -0.5 - 1.0) / (1.0 - af), rel=1e-12)
+    assert guess._mean_rate(r0, v0, rf, vf) == pytest.approx(1.98, abs=0.01)
+    # Outward (Mars's distance): unchanged, the ends' mean.
+    a = 1.524
+    rf, vf = np.array([0.0, a, 0.0]), np.array([-a ** -0.5, 0.0, 0.0])
+    assert guess._mean_rate(r0, v0, rf, vf) == pytest.approx(0.5 * (1.0 + a ** -1.5), rel=1e-12)
+
+
+@pytest.mark.parametrize("date", ["2028-02-10", "2029-01-01", "2029-07-21"])
+def test_guesses_to_mercury_sweep_about_as_far_as_the_verified_optima(date):
+    """Earth -> Mercury (E-sail 1 mm/s^2): the verified rendezvous sweep about 3 revolutions
+    (2029-02-01: 3.13 in 613 d; 2028-02-10: 2.90 in 691 d). The ends' mean rate put the first
+    guesses at 6 and 7 (2028-02-10) and 7 and 8 whole revolutions (2029-01-01, Mercury near
+    perihelion at the estimate's arrival), from which the rendezvous of 2028-02-10 and its flyby
+    gave up at the time budget."""
+    problem = Rendezvous("mercury", date, sail=ESail(ac_mm_s2=1.0))
+    cands = guess.candidates(problem, problem.sail.ac, count=4)
+    assert cands[0].revs <= 4  # (5 and 6 on 2029-07-21 before)
+    if date != "2029-07-21":  # there the shortest guess, 661 d, had 4.03 revolutions before too
+        assert min(c.sweep for c in cands) / (2 * math.pi) <= 3.6
+
+
 # ------------------------------------------------------------------ the attainable set
 @given(st.floats(-0.3, 1.3), st.floats(0.0, 0.6), st.floats(0.0, 2 * math.pi),
        st.sampled_from([90.0, 50.0, 30.0]))

@@ -159,6 +159,22 @@ def admissible_arrival(problem, T: float) -> float:
 
 
 def _mean_rate(r0, v0, rf, vf) -> float:
+    """The mean azimuth rate (rad/TU) the natural sweep is counted at: outward, the mean of
+    the two ends' rates; inward (a smaller arrival orbit), the mean of the mean motion
+    a^-3/2 over a semi-major axis falling linearly from one end's to the other's. Earth ->
+    Mercury (E-sail 1 mm/s^2): the verified rendezvous of 2029-02-01 sweeps 3.13 revolutions
+    in 613 d, a mean rate of 1.87; this gives 1.98, the ends' mean 2.57 to 4.3 by where
+    Mercury is (its rate at perihelion is 2.3 times that at aphelion), which made guesses of
+    5 to 9 revolutions."""
     n0 = np.linalg.norm(np.cross(r0, v0)) / (r0 @ r0)
     nf = np.linalg.norm(np.cross(rf, vf)) / (rf @ rf)
-    return 0.5 * (n0 + nf)
+    a0, af = _sma(r0, v0), _sma(rf, vf)
+    if a0 is None or af is None or af >= a0:
+        return 0.5 * (n0 + nf)
+    return 2.0 * (af ** -0.5 - a0 ** -0.5) / (a0 - af) * math.sqrt(MU)
+
+
+def _sma(r, v) -> float | None:
+    """Semi-major axis (AU) of the osculating orbit, None if it is not bound."""
+    energy = 0.5 * float(v @ v) - MU / float(np.linalg.norm(r))
+    return None if energy >= 0.0 else -MU / (2.0 * energy)
