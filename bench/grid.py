@@ -323,7 +323,7 @@ def run_case(case: dict, max_time: float, workdir: str, via: str = "cli") -> dic
     correct = is_correct(expect, cls, message)
     return {"name": case["name"], "class": cls, "message": message[:300], "wall_s": wall,
             "tf_days": tf, "expect": expect, "correct": int(correct),
-            "command": " ".join(cmd[2:]) if cmd[:2] == ESAIL else "api " + " ".join(cmd[3:]),
+            "command": " ".join(cmd[3:]) if cmd[:3] == ESAIL else "api " + " ".join(cmd[3:]),
             "stages": json.dumps({**(stages or {}), "load": load})}
 
 
