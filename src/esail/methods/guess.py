@@ -163,7 +163,7 @@ def _mean_rate(r0, v0, rf, vf) -> float:
     the two ends' rates; inward (a smaller arrival orbit), the mean of the mean motion
     a^-3/2 over a semi-major axis falling linearly from one end's to the other's. Earth ->
     Mercury (E-sail 1 mm/s^2): the verified rendezvous of 2029-02-01 sweeps 3.13 revolutions
-    in 613 d, a mean rate of 1.87; this gives 1.98, the ends' mean 2.57 to 4.3 by where
+    in 613 d, a mean rate of 1.87; this gives 1.98, the ends' mean 1.9 to 3.7 by where
     Mercury is (its rate at perihelion is 2.3 times that at aphelion), which made guesses of
     5 to 9 revolutions."""
     n0 = np.linalg.norm(np.cross(r0, v0)) / (r0 @ r0)
