@@ -128,9 +128,7 @@ def solved(sol, problem) -> bool:
 
 
 def _target_sma(problem):
-    rf, vf = problem.arrival_state(0.0)
-    energy = 0.5 * float(vf @ vf) - MU / float(np.linalg.norm(rf))
-    return None if energy >= 0 else -MU / (2.0 * energy)
+    return guesses.semi_major_axis(*problem.arrival_state(0.0))
 
 
 def radii(r_dep: float, a_target: float) -> list[float]:

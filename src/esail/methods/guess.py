@@ -168,13 +168,13 @@ def _mean_rate(r0, v0, rf, vf) -> float:
     5 to 9 revolutions."""
     n0 = np.linalg.norm(np.cross(r0, v0)) / (r0 @ r0)
     nf = np.linalg.norm(np.cross(rf, vf)) / (rf @ rf)
-    a0, af = _sma(r0, v0), _sma(rf, vf)
+    a0, af = semi_major_axis(r0, v0), semi_major_axis(rf, vf)
     if a0 is None or af is None or af >= a0:
         return 0.5 * (n0 + nf)
     return 2.0 * (af ** -0.5 - a0 ** -0.5) / (a0 - af) * math.sqrt(MU)
 
 
-def _sma(r, v) -> float | None:
+def semi_major_axis(r, v) -> float | None:
     """Semi-major axis (AU) of the osculating orbit, None if it is not bound."""
     energy = 0.5 * float(v @ v) - MU / float(np.linalg.norm(r))
     return None if energy >= 0.0 else -MU / (2.0 * energy)
