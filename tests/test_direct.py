@@ -331,3 +331,40 @@ def test_assembled_derivatives_equal_casadis_own(kind, graph):
         H_mine = np.asarray(ca.DM(mine["hess_lag"](w0, p0, 0.7, lam0)))
         H_own = np.asarray(ca.DM(own_hess(w0, p0, lam0)))
         np.testing.assert_allclose(H_mine, H_own, rtol=1e-12, atol=1e-12 * np.abs(H_own).max())
+
+
+def test_large_nlps_cap_the_hessian_perturbation(monkeypatch):
+    """From LARGE_NLP_VARIABLES variables on, IPOPT's Hessian perturbation stops at
+    LARGE_NLP_HESSIAN_PERTURBATION (its restoration phase takes over) instead of climbing to
+    1e20 through factorisations that no budget can interrupt; smaller NLPs and a user's own
+    setting are left alone."""
+    import casadi as ca
+
+    from esail.methods import ipopt
+    from esail.methods.direct import solvers
+    from esail.methods.direct.transcription import NX
+
+    key = "ipopt.max_hessian_perturbation"
+    opts = ipopt.options(max_iter=10, tol=1e-8, constr_tol=1e-8)
+    assert ipopt.size_options(ipopt.LARGE_NLP_VARIABLES - 1, opts) == opts
+    assert ipopt.size_options(ipopt.LARGE_NLP_VARIABLES, opts)[key] == ipopt.LARGE_NLP_HESSIAN_PERTURBATION
+    own = ipopt.options(max_iter=10, tol=1e-8, constr_tol=1e-8, extra={"max_hessian_perturbation": 1e20})
+    assert ipopt.size_options(10 ** 6, own)[key] == 1e20
+
+    built = {}
+    real = ca.nlpsol
+
+    def spy(name, plugin, nlp, options):
+        built[nlp["x"].numel()] = options.get(key)
+        return real(name, plugin, nlp, options)
+
+    monkeypatch.setattr(ca, "nlpsol", spy)
+    problem = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0))
+    per_segment = NX * 4 + 4  # degree 3: four mesh points of NX states, four controls
+    small_seg = 20
+    large_seg = ipopt.LARGE_NLP_VARIABLES // per_segment + 1
+    for n_seg in (small_seg, large_seg):
+        solvers._solver(problem, n_seg, 3, {**opts, "ipopt.max_iter": 11}, True, "mx")
+    sizes = sorted(built)
+    assert len(sizes) == 2 and sizes[0] < ipopt.LARGE_NLP_VARIABLES <= sizes[1]
+    assert built[sizes[0]] is None and built[sizes[1]] == ipopt.LARGE_NLP_HESSIAN_PERTURBATION

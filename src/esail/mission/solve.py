@@ -292,7 +292,8 @@ def _solve_layouts(mission, layouts, starts, direct, max_iter=None) -> MissionSo
                          verbose=direct.verbose, barrier=BARRIER,
                          extra={**JOINT_IPOPT, **direct.ipopt_options})
     monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
-    solver = ca.nlpsol("mission", "ipopt", nlp, {**opts, "iteration_callback": monitor})
+    solver = ca.nlpsol("mission", "ipopt", nlp, {**ipopt.size_options(nlp["x"].numel(), opts),
+                                                 "iteration_callback": monitor})
     build_s = time.perf_counter() - t_build
     t_solve = time.perf_counter()
     res = budget.call_solver(solver, monitor, bounds, x0=np.clip(w0, bounds["lbx"], bounds["ubx"]),

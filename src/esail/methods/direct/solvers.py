@@ -9,6 +9,7 @@ import threading
 from collections import OrderedDict
 
 from ... import budget
+from .. import ipopt
 from .transcription import _bounds, _symbolic, uses_lifted_controls
 
 
@@ -44,7 +45,8 @@ def _solver(problem, n_seg: int, degree: int, opts: dict, lifted: bool = True, g
         nlp = symbolic["nlp"]
         derivatives = symbolic["derivatives"]() if "derivatives" in symbolic else {}
         monitor = budget.iteration_monitor(nlp["x"].numel(), nlp["g"].numel(), nlp["p"].numel())
-        entry = (ca.nlpsol("direct", "ipopt", nlp, {**opts, **derivatives, "iteration_callback": monitor}), monitor)
+        sized = ipopt.size_options(nlp["x"].numel(), opts)
+        entry = (ca.nlpsol("direct", "ipopt", nlp, {**sized, **derivatives, "iteration_callback": monitor}), monitor)
     with _SOLVERS_LOCK:
         while len(_SOLVERS) >= SOLVER_CACHE_SIZE:
             _SOLVERS.popitem(last=False)
