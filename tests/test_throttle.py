@@ -93,6 +93,7 @@ def test_other_guesses_leave_the_converged_guess_time_to_refine(monkeypatch):
     monkeypatch.setattr(direct_mod.Direct, "solve_from_shape", fake_shape_solve)
     monkeypatch.setattr(direct_mod.Direct, "_refine_best", fake_refine_best)
     problem = Rendezvous("didymos", depart="2028-01-01", sail=PhotonSail(0.5))
+    problem.arrival_state(problem.tf_bounds[1])  # Didymos's N-body ephemeris (the guesses' span), built outside the 1 s budget
     with budget.solving(max_time_s=1.0):
         direct_mod.Direct(candidates=3).solve_guesses(problem)
     assert len(started) == 2  # the third guess does not start once the share is spent
