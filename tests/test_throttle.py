@@ -161,3 +161,36 @@ def test_always_on_esail_at_dionysus_2032_verifies_from_the_guesses():
     assert sol.verified and sol.converged, sol.solver_status
     assert sol.tf_days < 713.3  # shorter than the free-throttle optimum the homotopy started from
     assert sol.tf_days == pytest.approx(654.67, rel=0.01)
+
+
+def test_hybrid_reaches_a_failed_always_on_esail_stage_through_the_free_throttle(monkeypatch):
+    """When the always-on E-sail's direct stage from the best Bezier shape does not verify, the
+    hybrid solves the free throttle from that same shape (the shapes are the free throttle's)
+    and raises the throttle floor to 1 (hybrid._homotopy_applies), before the rivals and the
+    cold fallback. The always-on stages are made to fail here (one IPOPT iteration), the
+    fallback is off: the answer can only come from the homotopy."""
+    from esail.methods import hybrid
+    from esail.methods.direct import Direct
+
+    real = Direct.solve_shape
+    calls = []
+
+    def failing_when_on(self, problem, *args, **kwargs):
+        calls.append(problem.sail.throttle)
+        if problem.sail.throttle == "on":
+            kwargs["max_iter"] = 1
+        return real(self, problem, *args, **kwargs)
+
+    monkeypatch.setattr(Direct, "solve_shape", failing_when_on)
+    on = Rendezvous("mars", depart="2029-02-01", sail=ESail(1.0, throttle="on"))
+    sol = esail.solve(on, esail.Hybrid(fallback=False))
+    assert calls[:2] == ["on", "free"]
+    assert sol.verified and sol.problem is on
+    assert sol.info["warm_start"] == "throttle homotopy from the free-throttle solution"
+    assert sol.info["free_throttle"]["tf_days"] == pytest.approx(503.89, abs=0.05)
+    assert sol.tf_days == pytest.approx(562.65, abs=0.5)  # the always-on optimum (test above)
+    assert [h["floor"] for h in sol.info["throttle_homotopy"]][-1] == 1.0
+    # The photon sail (it can feather to no thrust) keeps its shape stages.
+    assert hybrid._homotopy_applies(on)
+    assert not hybrid._homotopy_applies(Rendezvous("mars", depart="2029-02-01", sail=PhotonSail(1.0, throttle="on")))
+    assert not hybrid._homotopy_applies(throttle.free_throttle(on))

@@ -193,11 +193,30 @@ class Hybrid:
                             "iterations": r.iterations,
                             "check_points": r.feasibility["check_points"]} for r in results],
         }
+        sol = self._shape_stages(problem, results, best, order, stage)
+        sol.method = self.to_dict()
+        sol.info["bezier"] = stage
+        sol.build_time_s += bez_build
+        sol.solve_time_s += bez_solve
+        sol.info["wall_time_s"] = time.perf_counter() - t0
+        return sol
+
+    def _shape_stages(self, problem, results, best, order, stage: dict) -> Solution:
+        """The direct stages from the Bezier shapes (``best`` first, then its rivals or, with no
+        feasible shape, the others of ``order``), the relaxed arrival's rendezvous, and the
+        cold fallback; notes go into ``stage`` (the solution's ``info["bezier"]``)."""
+        run = budget.current()
         run.stage(f"hybrid: direct stage from the Bezier shape ({best.revs} revolutions)")
         unranked = not best.feasible  # (no shape is: see _unranked)
         cap = min(self.direct.max_iter, UNRANKED_MAX_ITER) if unranked else None
         bezier_iterations = run.iterations  # (the Bezier stage's: the direct stages start here)
         sol = self._from_shape(problem, best, max_iter=cap, unranked=unranked)
+        if not sol.verified and best.feasible and _homotopy_applies(problem) and not run.expired():
+            run.stage(f"hybrid: the free throttle from the Bezier shape ({best.revs} revolutions), "
+                      "then the throttle homotopy")
+            other = self._always_on_from_free(problem, best)
+            if other is not None and _better(other, sol):
+                sol = other
         tighter = problem.tightened() if unranked else None
         if tighter is not None:
             rivals = []
@@ -233,11 +252,20 @@ class Hybrid:
                                          "status": sol.solver_status}
             if _better(cold, sol):
                 sol = cold
-        sol.method = self.to_dict()
-        sol.info["bezier"] = stage
-        sol.build_time_s += bez_build
-        sol.solve_time_s += bez_solve
-        sol.info["wall_time_s"] = time.perf_counter() - t0
+        return sol
+
+    def _always_on_from_free(self, problem, shape) -> Solution | None:
+        """The always-on E-sail ``problem`` from the free throttle's direct stage from the
+        feasible ``shape`` (a Bezier result: the shapes are the free throttle's), the throttle
+        floor raised to 1 (:func:`throttle.solve`); None when the free throttle did not
+        converge or the budget ran out. See :func:`_homotopy_applies`."""
+        run = budget.current()
+        free = self._from_shape(throttle.free_throttle(problem), shape)
+        if not free.converged or run.expired():
+            return None
+        sol = throttle.solve(self.direct, problem, free)
+        sol.info["free_throttle"] = {"tf_days": free.tf_days, "verified": free.verified,
+                                     "iterations": free.iterations}
         return sol
 
     @property
@@ -524,6 +552,24 @@ in 344 iterations (the grid's 2032-01-03 case took that path after a failed cont
 654.75 d). Where the guesses fail (Psyche, Lutetia, Vesta, Pallas at 2 mm/s^2: 30-90 s each,
 Infeasible_Problem_Detected, measured before this rule) the share keeps them from turning the
 reason into "gave up"."""
+
+
+def _homotopy_applies(problem) -> bool:
+    """Whether the hybrid reaches the always-on ``problem`` through the throttle homotopy when
+    its always-on direct stage from the best shape does not verify and that shape is feasible
+    (the shapes are the free throttle's): an always-on E-sail (its radial thrust is at least half
+    its thrust, so it cannot coast, and a start that is not one of its trajectories can leave
+    IPOPT far from one), not the photon sail (it can feather to no thrust; its always-on
+    spirals verify from infeasible shapes in 16-34 s). Measured 2026-12-25: the point-to-point
+    spiral 1 -> 2 AU at 0.5 mm/s^2 always on, from its feasible 2-revolution shape the always-on
+    direct stage ran 2000 iterations (40 s) unconverged and the cold fallback took the rest of
+    the budget; the free throttle's stage from the same shape converges in 1.9 s (1403.18 d) and
+    the homotopy verifies 1430.33 d in 10.3 s. From an infeasible shape the free throttle's
+    stage is no better a start: Earth -> Mercury 2032-01-01 (E-sail 1 mm/s^2), 613 iterations
+    unconverged, whose time kept the 5-revolution rival (665.52 d) from running (761.17 d);
+    Earth -> Apophis 2034-01-07 (2 mm/s^2), a homotopy stalled at floor 0.875 until the budget,
+    where the cold fallback verifies in 58 s."""
+    return throttle.applies(problem) and isinstance(problem.sail, ESail)
 
 
 def _better(a: Solution, b: Solution) -> bool:
