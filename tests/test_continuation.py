@@ -209,3 +209,21 @@ def test_a_failed_continuation_to_a_giant_planet_is_the_answer(monkeypatch, jupi
     assert continuation.applies(toutatis)
     with pytest.raises(AssertionError, match="the cold search ran"):
         esail.Direct()._solve(toutatis)
+
+
+def test_a_circle_extrapolated_past_the_bound_is_reported_as_beyond_it():
+    """The line through the last two converged circles (Earth -> Saturn 2034-06-18, E-sail
+    2 mm/s^2 free: 5444.2 d to 6.87 AU, 6565.1 d to 7.76 AU) underestimates the next circle's
+    flight time; the continuation stops with the bound's reason once it passes the bound."""
+    from esail.units import TU_DAYS
+
+    circles = [(6.870, 5444.2 / TU_DAYS), (7.761, 6565.1 / TU_DAYS)]
+    assert continuation.extrapolated_tf(circles[:1], 8.2) is None
+    t = continuation.extrapolated_tf(circles, 8.206) * TU_DAYS
+    assert t == pytest.approx(6565.1 + 1120.9 / 0.891 * 0.445, rel=1e-9)
+    assert 7050.0 < t < 7200.0  # past this date's bound (DE421 ends 2053-10), under 7300 d
+    # Measured circles grow faster than linearly, so the line stays under the next one.
+    measured = [(4.197, 2554.7), (5.088, 3437.0), (5.979, 4397.3), (6.870, 5444.2), (7.761, 6565.1)]
+    for k in range(2, len(measured)):
+        line = continuation.extrapolated_tf([(r, d / TU_DAYS) for r, d in measured[k - 2:k]], measured[k][0])
+        assert line * TU_DAYS < measured[k][1]

@@ -208,7 +208,21 @@ def _at_bound(problem, sol) -> bool:
     return sol.tf >= (hi - DAY_S / TU_S if sol.converged else BOUND_FRACTION * hi)
 
 
-def _bound_limited(problem, sol, view, a_target: float, reached):
+def extrapolated_tf(circles, R: float) -> float | None:
+    """The flight time (TU) to the circle of radius ``R`` (AU) extrapolated along the straight
+    line through the last two converged circles ``circles`` ([(R, tf), ...], growing radii), or
+    None with fewer than two. The flight time grows faster than linearly with the radius
+    (Earth -> Saturn 2034-06-18, E-sail 2 mm/s^2: 597, 700, 798, 882, 960, 1047 and 1121 d per
+    0.89 AU from 1.52 to 7.76 AU), so the line is an underestimate past the last circle."""
+    if len(circles) < 2:
+        return None
+    (r1, t1), (r2, t2) = circles[-2], circles[-1]
+    if not r2 > r1:
+        return None
+    return t2 + (t2 - t1) / (r2 - r1) * (R - r2)
+
+
+def _bound_limited(problem, sol, view, a_target: float, reached, extrapolated: float | None = None):
     """``sol`` (a phase-free stage at the flight-time bound), its status saying why the
     continuation stops: no rendezvous found within the bound, and what would allow one."""
     bound_days = problem.tf_bounds[1] * TU_DAYS
@@ -216,7 +230,11 @@ def _bound_limited(problem, sol, view, a_target: float, reached):
              else f"{problem.tgt_body.name}'s orbit")
     before = ""
     if reached is not None and _circle(reached.problem) is not None:
-        before = f" (the {_circle(reached.problem).R:.2f} AU circle took {reached.tf_days:.0f} d)"
+        before = f" (the {_circle(reached.problem).R:.2f} AU circle took {reached.tf_days:.0f} d"
+        if extrapolated is not None:
+            before += (f"; extrapolated from the last two circles this one needs at least "
+                       f"{extrapolated * TU_DAYS:.0f} d")
+        before += ")"
     from ..problem import DEFAULT_MAX_DAYS
 
     if getattr(problem, "max_days", None) is None and bound_days < DEFAULT_MAX_DAYS - 1e-6:
@@ -236,6 +254,7 @@ def _bound_limited(problem, sol, view, a_target: float, reached):
         f"{a_target:.2f} AU) ran into the bound{before}, and a rendezvous takes at least as long "
         f"as a transfer to the target's orbit; {fix}{proved}")
     sol.info["continuation_bound"] = {"bound_days": bound_days, "stage_tf_days": sol.tf_days,
+                                      "extrapolated_days": None if extrapolated is None else extrapolated * TU_DAYS,
                                       "stage": where, "target_sma_au": a_target,
                                       "lower_bound_days": None if lower is None else lower * TU_DAYS}
     return sol
@@ -288,6 +307,7 @@ def solve(direct, problem):
     #    MIN_RADIUS_STEP_AU).
     run = budget.current()
     sol, reached = None, None
+    circles = []  # (R, tf) of the converged circles
     rs = radii(float(np.linalg.norm(r0)), a_target)
     near_circular = _target_ecc(problem) <= NEAR_CIRCULAR_ECC
     while rs:
@@ -320,7 +340,14 @@ def solve(direct, problem):
             return finish(_bound_limited(problem, trial, view, a_target, sol))
         if trial.converged:
             sol, reached = trial, rs.pop(0)
-        elif sol is not None and R - reached >= 2.0 * MIN_RADIUS_STEP_AU:
+            circles.append((reached, sol.tf))
+            continue
+        beyond = extrapolated_tf(circles, R)
+        if near_circular and beyond is not None and beyond >= problem.tf_bounds[1]:
+            # A failed circle that the last two circles' line already puts past the bound (an
+            # underestimate: extrapolated_tf); the target's orbit lies beyond it.
+            return finish(_bound_limited(problem, trial, view, a_target, sol, extrapolated=beyond))
+        if sol is not None and R - reached >= 2.0 * MIN_RADIUS_STEP_AU:
             rs.insert(0, 0.5 * (reached + R))
         else:
             return finish(trial)
