@@ -5,8 +5,9 @@ with the default method (the hybrid) and the default time budget, so wall times 
 imports and a hung or crashing case cannot take the benchmark with it. Results land in a
 SQLite file as each case finishes (re-running resumes; ``--fresh`` starts over); each row
 keeps, in ``stages`` (JSON), the load when the case started, its IPOPT iterations and the
-hybrid's Bezier stage (wall time, iterations, candidates): what to compare when two runs of
-the same code disagree.
+hybrid's Bezier stage (wall time, iterations, candidates) and its direct stages (each one's
+kind, revolutions, iterations, wall time, outcome, and whether it was kept): what to compare
+when two runs of the same code disagree, and where a case's time went.
 
 The grid:
 
@@ -334,7 +335,13 @@ def _stages(out: dict) -> dict:
     bez = info.get("bezier") or {}
     return {"iterations": out.get("iterations"), "wall_time_s": info.get("wall_time_s"),
             "bezier_wall_s": bez.get("wall_time_s"), "bezier_iterations": bez.get("iterations"),
-            "bezier_candidates": len(bez.get("candidates") or []) or None}
+            "bezier_candidates": len(bez.get("candidates") or []) or None,
+            # (each direct stage from the shapes: kind, revolutions, iterations, wall s,
+            # verified, flight time d, kept)
+            "direct_stages": [[d.get("stage"), d.get("revs"), d.get("iterations"),
+                               round(d.get("wall_time_s") or 0.0, 2), d.get("verified"),
+                               d.get("tf_days") and round(d["tf_days"], 2), d.get("kept")]
+                              for d in bez.get("direct_stages") or []] or None}
 
 
 def open_store(path: Path, fresh: bool) -> sqlite3.Connection:

@@ -488,6 +488,11 @@ def test_with_no_feasible_shape_the_rivals_stop_at_an_iteration_count_not_a_time
         sol = esail.solve(problem, Hybrid(fallback=False), max_time_s=max_time_s)
         assert seen == [(1, 0, None, True), (2, 100, 400, True), (3, 350, 400, True)]
         assert sol.tf_days == 800.0
+        # Each stage's outcome and its own iterations, the kept one marked.
+        got = [(s["stage"], s["revs"], s["iterations"], s["verified"], s["tf_days"], s["kept"])
+               for s in sol.info["bezier"]["direct_stages"]]
+        assert got == [("shape", 1, 100, True, 900.0, False), ("rival", 2, 250, True, 800.0, True),
+                       ("rival", 3, 50, False, 700.0, False)]
 
 
 def test_a_guess_that_passes_a_feasible_shape_and_leaves_it_returns_that_shape():

@@ -210,11 +210,12 @@ class Hybrid:
         unranked = not best.feasible  # (no shape is: see _unranked)
         cap = min(self.direct.max_iter, UNRANKED_MAX_ITER) if unranked else None
         bezier_iterations = run.iterations  # (the Bezier stage's: the direct stages start here)
-        sol = self._from_shape(problem, best, max_iter=cap, unranked=unranked)
+        log = _StageLog(run)
+        sol = log.add("shape", best.revs, self._from_shape(problem, best, max_iter=cap, unranked=unranked))
         if not sol.verified and best.feasible and _homotopy_applies(problem) and not run.expired():
             run.stage(f"hybrid: the free throttle from the Bezier shape ({best.revs} revolutions), "
                       "then the throttle homotopy")
-            other = self._always_on_from_free(problem, best)
+            other = log.add("free throttle, homotopy", best.revs, self._always_on_from_free(problem, best))
             if other is not None and _better(other, sol):
                 sol = other
         tighter = problem.tightened() if unranked else None
@@ -234,24 +235,26 @@ class Hybrid:
                 break
             run.stage(f"hybrid: direct stage from the rival shape ({rival.revs} revolutions)")
             with run.share(OTHER_SHAPES_SHARE, "the other shapes", iterations=limit) if bounded else contextlib.nullcontext():
-                other = self._from_shape(problem, rival, max_iter=cap, unranked=unranked)
+                other = log.add("rival", rival.revs, self._from_shape(problem, rival, max_iter=cap, unranked=unranked))
             if _better(other, sol):
                 sol = other
             if limit is None and sol.verified:
                 limit = _rival_iterations(run.iterations, bezier_iterations)
         if tighter is not None and not run.expired():
             other, stage["tighter"] = self._relaxed(problem, tighter)
+            log.add("the rendezvous it relaxes", None, other)
             if other is not None and _better(other, sol):
                 sol = other
         if not (sol.verified and sol.converged) and self.fallback and not run.expired():
             run.stage("hybrid: fallback, the direct method's own guesses")
-            cold = self._cold_direct().solve(problem)
+            cold = log.add("fallback", None, self._cold_direct().solve(problem))
             cold.info["warm_start"] = "none (fallback: the Bezier warm start did not verify)"
             cold.info["warm_attempt"] = {"converged": sol.converged, "verified": sol.verified,
                                          "tf_days": sol.tf_days, "iterations": sol.iterations,
                                          "status": sol.solver_status}
             if _better(cold, sol):
                 sol = cold
+        stage["direct_stages"] = log.entries(sol)
         return sol
 
     def _always_on_from_free(self, problem, shape) -> Solution | None:
@@ -570,6 +573,30 @@ def _homotopy_applies(problem) -> bool:
     Earth -> Apophis 2034-01-07 (2 mm/s^2), a homotopy stalled at floor 0.875 until the budget,
     where the cold fallback verifies in 58 s."""
     return throttle.applies(problem) and isinstance(problem.sail, ESail)
+
+
+class _StageLog:
+    """What each direct stage of :meth:`Hybrid._shape_stages` gave and cost (the solution's
+    ``info["bezier"]["direct_stages"]``): where a solve's time went, and whether the stages
+    after the first answer (the rivals) found a better one."""
+
+    def __init__(self, run):
+        self.run, self.rows = run, []
+        self.t, self.iterations = time.perf_counter(), run.iterations
+
+    def add(self, kind: str, revs: int | None, sol: Solution | None) -> Solution | None:
+        now = time.perf_counter()
+        row = {"stage": kind, "revs": revs, "wall_time_s": now - self.t,
+               "iterations": self.run.iterations - self.iterations}
+        if sol is not None:
+            row.update(converged=bool(sol.converged), verified=bool(sol.verified),
+                       tf_days=float(sol.tf_days) if np.isfinite(sol.tf_days) else None)
+        self.rows.append((row, sol))
+        self.t, self.iterations = now, self.run.iterations
+        return sol
+
+    def entries(self, kept: Solution) -> list[dict]:
+        return [{**row, "kept": sol is kept} for row, sol in self.rows]
 
 
 def _better(a: Solution, b: Solution) -> bool:
