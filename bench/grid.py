@@ -337,10 +337,11 @@ def _stages(out: dict) -> dict:
             "bezier_wall_s": bez.get("wall_time_s"), "bezier_iterations": bez.get("iterations"),
             "bezier_candidates": len(bez.get("candidates") or []) or None,
             # (each direct stage from the shapes: kind, revolutions, iterations, wall s,
-            # verified, flight time d, kept)
+            # verified, flight time d, kept, revolutions flown)
             "direct_stages": [[d.get("stage"), d.get("revs"), d.get("iterations"),
                                round(d.get("wall_time_s") or 0.0, 2), d.get("verified"),
-                               d.get("tf_days") and round(d["tf_days"], 2), d.get("kept")]
+                               d.get("tf_days") and round(d["tf_days"], 2), d.get("kept"),
+                               d.get("revs_flown")]
                               for d in bez.get("direct_stages") or []] or None}
 
 

@@ -590,13 +590,23 @@ class _StageLog:
                "iterations": self.run.iterations - self.iterations}
         if sol is not None:
             row.update(converged=bool(sol.converged), verified=bool(sol.verified),
-                       tf_days=float(sol.tf_days) if np.isfinite(sol.tf_days) else None)
+                       tf_days=float(sol.tf_days) if np.isfinite(sol.tf_days) else None,
+                       revs_flown=_flown(sol))
         self.rows.append((row, sol))
         self.t, self.iterations = now, self.run.iterations
         return sol
 
     def entries(self, kept: Solution) -> list[dict]:
         return [{**row, "kept": sol is kept} for row, sol in self.rows]
+
+
+def _flown(sol) -> float | None:
+    """The revolutions a stage's answer flies (:attr:`Solution.sweep_revolutions`), if it has nodes."""
+    try:
+        revs = float(sol.sweep_revolutions)
+    except (AttributeError, TypeError, ValueError, IndexError):
+        return None
+    return round(revs, 3) if math.isfinite(revs) else None
 
 
 def _better(a: Solution, b: Solution) -> bool:
